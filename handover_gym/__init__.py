@@ -1,0 +1,7 @@
+"""handover_gym: a benchmark for robot-to-human object handover with tactile sensing.
+
+A simulated Shadow Dexterous Hand with BioTac fingertips (MuJoCo) holds an object under the
+effort controller of Gómez Eguíluz et al., IROS 2017, while a person perturbs or pulls it.
+"""
+
+__version__ = "0.1.0"

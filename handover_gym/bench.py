@@ -1,0 +1,71 @@
+"""``handover bench``: the cost of the inner loop against the raw physics, measured in one run.
+
+The paper's rotate-then-pull scenario runs through ``GraspSession.step`` (person, force source,
+effort controller with three Jacobians, physics, instability check, bookkeeping).  In that same
+run ``World.step`` clocks the time spent inside ``mj_step`` itself, so both figures come from the
+same substeps on the same states:
+
+- ``physics_steps_per_s``: substeps per second of ``mj_step`` alone;
+- ``world_steps_per_s``: substeps per second of the whole loop;
+- ``world_over_physics``: their ratio (goal >= 0.85: Python at most 15 % of the physics);
+- ``python_us_per_sample``: the loop's time outside ``mj_step`` per sensor sample.
+
+Each figure is the best of ``ROUNDS`` rounds (the usual estimator of a cost when other work on the
+machine can only slow it down).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from handover_gym.scenarios import PerturbationEvent
+from handover_gym.session import GraspSession
+
+BENCH_EVENTS = (
+    PerturbationEvent("rotate_cw", start=0.2, duration=0.6, magnitude=0.05),
+    PerturbationEvent("pull", start=1.0, duration=1.0, magnitude=4.0),
+)
+SAMPLES_PER_ROUND = 200  # 2 s of episode per round
+ROUNDS = 5
+
+
+def _time_round(session: GraspSession, state: np.ndarray) -> tuple[float, float]:
+    """(loop seconds, mj_step seconds) of one round from ``state``."""
+    world = session.world
+    world.set_state(state)
+    session.person.reset()
+    session.t0 = world.data.time
+    world.physics_time_s = 0.0
+    start = time.perf_counter()
+    for _ in range(SAMPLES_PER_ROUND):
+        session.step()
+    return time.perf_counter() - start, world.physics_time_s
+
+
+def run_bench(seed: int = 0) -> dict:
+    session = GraspSession()
+    session.reset(np.random.default_rng(seed), BENCH_EVENTS)
+    state = session.world.get_state()
+    rounds = [_time_round(session, state) for _ in range(ROUNDS)]
+    loop_s = min(r[0] for r in rounds)
+    physics_s = min(r[1] for r in rounds)
+    substeps = SAMPLES_PER_ROUND * session.nstep
+    return {
+        "physics_steps_per_s": substeps / physics_s,
+        "world_steps_per_s": substeps / loop_s,
+        "world_over_physics": physics_s / loop_s,
+        "python_us_per_sample": 1e6 * (loop_s - physics_s) / SAMPLES_PER_ROUND,
+        "substeps_per_sample": session.nstep,
+        "timestep_s": session.world.model.opt.timestep,
+    }
+
+
+def write_bench(out_dir: Path) -> dict:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures = run_bench()
+    (out_dir / "bench.json").write_text(json.dumps(figures, indent=2) + "\n")
+    return figures

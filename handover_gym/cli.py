@@ -1,0 +1,63 @@
+"""The ``handover`` command: one entry point, one subcommand per job.
+
+    handover figure position-vs-effort --out DIR   Fig. 1 (PNG + position_vs_effort.json)
+    handover bench --out DIR                       inner-loop cost against the raw physics
+    handover paper --out DIR                       the main job: the paper experiment and its report
+
+Parsing is argparse's; each subcommand's work lives in its own module.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+FIGURES = ("position-vs-effort",)
+
+
+def _figure(args: argparse.Namespace) -> dict:
+    from handover_gym.fig1 import write_fig1
+
+    return write_fig1(args.out)
+
+
+def _bench(args: argparse.Namespace) -> dict:
+    from handover_gym.bench import write_bench
+
+    return write_bench(args.out)
+
+
+def _paper(args: argparse.Namespace) -> dict:
+    from handover_gym.report import write_paper_report
+
+    return write_paper_report(args.out)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="handover", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    fig = sub.add_parser("figure", help="reproduce one of the paper's figures")
+    fig.add_argument("name", choices=FIGURES)
+    fig.add_argument("--out", type=Path, required=True, help="output directory")
+    fig.set_defaults(run=_figure)
+    bench = sub.add_parser("bench", help="measure the inner loop against the raw physics")
+    bench.add_argument("--out", type=Path, required=True, help="output directory")
+    bench.set_defaults(run=_bench)
+    paper = sub.add_parser("paper", help="run the paper experiment and write its report")
+    paper.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
+    paper.set_defaults(run=_paper)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    figures = args.run(args)
+    json.dump(figures, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,148 @@
+"""The grasp controllers: the paper's effort controller and the position-control comparator.
+
+Both drive the actuated joints of the three BioTac fingers (thumb THJ5..THJ2; first and middle
+finger J4, J3, J2).  The force source ``F`` is pluggable: anything with
+``measure(world) -> ContactEstimate``, the force each finger exerts on the object in the palm frame
+B (N) and where on its skin it acts.  ``OracleForceSource`` reads MuJoCo's contact sensors (the
+``oracle`` ablation); the BioTac estimate is the other source.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from handover_gym.world import World
+
+
+class ContactEstimate(NamedTuple):
+    forces_B: np.ndarray  # (3, 3): force each BioTac finger exerts on the object, palm frame B, N
+    points_W: np.ndarray  # (3, 3): where on each skin it acts, world frame, m
+
+
+class ForceSource(Protocol):
+    name: str
+
+    def measure(self, world: World) -> ContactEstimate:
+        """The three fingers' contact forces and points as this source perceives them."""
+
+
+class OracleForceSource:
+    """Ground truth from MuJoCo's ``netforce`` contact sensors on the skins."""
+
+    name = "oracle"
+
+    def measure(self, world: World) -> ContactEstimate:
+        return ContactEstimate(world.contact_forces_B(), world.contact_points_W())
+
+
+def set_torque_mode(world: World) -> None:
+    """Finger actuators as torque motors: ``ctrl`` is the joint torque (N·m)."""
+    ids = world.finger_actuator_id
+    world.model.actuator_gainprm[ids, 0] = 1.0
+    world.model.actuator_biasprm[ids, :3] = 0.0
+
+
+class EffortController:
+    """The paper's grasping effort controller (Sec. II-A, Algorithm 1 line 19), with the holding
+    terms it needs to hold a grasp on its own:
+
+        Γ_j = J_jᵀ F̄_j  +  K_j J_jᵀ (F̄_j − F_j)  +  K_q (q̄_j − q_j)
+
+    F̄_j is finger j's contact force of the settled grasp (palm frame B), F_j the current one from
+    the force source, J_j the Jacobian, w.r.t. finger j's actuated joints and in B, of the contact
+    point the force source reports (the fingerpad point ``PAD_POINT_E`` when it reports no
+    contact), K_j = ``gain`` · I, q̄_j the settled grasp's joint positions and K_q =
+    ``posture_stiffness`` (N·m/rad).  The middle term is the paper's law; the other two are ours:
+
+    - **Feed-forward Jᵀ F̄.**  Taken literally, Γ = K Jᵀ(F̄ − F) commands zero torque when the grasp
+      is at its reference, so the fingers squeeze only while the force is below F̄ and the grasp
+      settles far below it (measured, cube, no perturbation: after 1 s the three forces are 30 %,
+      18 % and 22 % of F̄).  The torque that holds F̄ in static equilibrium is Jᵀ F̄ (virtual work);
+      the paper's term corrects deviations from it.  ``feedforward=False`` gives the literal law.
+    - **A weak joint stiffness K_q.**  A grasp held by pure force control is statically unstable:
+      with constant forces the torques Jᵀ F̄ change with the posture (a negative geometric
+      stiffness of order |F̄|·L ≈ 0.1-0.2 N·m/rad here), so after a push the object keeps creeping
+      and pivots in the fingers (measured, cube, 2 N lateral push, 4 s: 29 mm displacement with
+      K_q = 0, 3.9 mm with K_q = 0.6; at a 2 ms timestep the K_q = 0 grasp dropped the object).
+      The real hand has such a stiffness from its tendon friction and springs (the paper: "the
+      Shadow hand fingers providing some compliance through its mechanical design with tendons and
+      springs").  0.6 N·m/rad is the smallest round value we found that holds all five shapes
+      through every perturbation type at 2 N / 0.05 N·m for 4 s; it is an eighth of the position
+      comparator's stiffness, so the grasp stays compliant (Fig. 1).
+    - **K = 0.3.**  The feedback is sampled at the sensor rate with efforts held between samples;
+      through a stiff contact, K >= 1 overshoots every sample and K = 3 diverges at once (measured);
+      larger K also yields more under a push.  0.3 keeps force tracking and stability together.
+
+    Efforts are computed once per sensor sample and held between samples (zero-order hold), as the
+    real controller sends efforts at the BioTac rate; each is clipped to the joint's effort limit.
+    """
+
+    name = "effort"
+
+    def __init__(self, gain: float = 0.3, posture_stiffness: float = 0.6, feedforward: bool = True):
+        if gain < 0:
+            raise ValueError(f"gain must be >= 0, got {gain}")
+        if posture_stiffness < 0:
+            raise ValueError(f"posture_stiffness must be >= 0 N·m/rad, got {posture_stiffness}")
+        self.gain = float(gain)
+        self.posture_stiffness = float(posture_stiffness)
+        self.feedforward = bool(feedforward)
+        self.f_ref_B: np.ndarray | None = None
+        self.q_ref = np.zeros(0)
+
+    def attach(self, world: World) -> None:
+        set_torque_mode(world)
+
+    def capture_reference(self, world: World, estimate: ContactEstimate) -> None:
+        """F̄ ← the settled grasp's forces (the paper: the initial grasping forces)."""
+        self.f_ref_B = np.array(estimate.forces_B, dtype=float, copy=True)
+        self.q_ref = world.finger_qpos().copy()
+
+    def update(self, world: World, estimate: ContactEstimate) -> None:
+        if self.f_ref_B is None:
+            raise RuntimeError("EffortController.update before capture_reference")
+        error_B = self.f_ref_B - estimate.forces_B
+        command_B = self.gain * error_B + (self.f_ref_B if self.feedforward else 0.0)
+        torque = world.joint_torques_for_forces(command_B, estimate.points_W)
+        if self.posture_stiffness:
+            torque += self.posture_stiffness * (self.q_ref - world.finger_qpos())
+        limit = world.finger_effort_limit_nm
+        world.data.ctrl[world.finger_actuator_id] = np.minimum(np.maximum(torque, -limit, out=torque), limit, out=torque)
+
+
+# Position servo gains of the comparator.  Shadow does not publish its position loop's stiffness;
+# 5 N·m/rad is a stiff hobby/industrial servo of this size and lets the 2 N·m joints hold a 20-degree
+# error before saturating, the behaviour of a position loop whose PID drives the motor PWM to its
+# limit.  kv gives a damping ratio of about 1 for a finger link (inertia about 1e-4 kg·m²).
+POSITION_KP_NM_PER_RAD = 5.0
+POSITION_KV_NMS_PER_RAD = 0.05
+
+
+class PositionController:
+    """The paper's comparator (Fig. 1): hold the grasp's joint positions with a PD servo.
+
+    The servo runs in C at the physics rate (the actuators' affine bias), as the real hand's
+    position loop runs at 1 kHz, not at the sensor rate.  Its set-point is the grasp's joint
+    position offset by the holding torque, q_ref = q + Γ_hold / kp, so that at the set-point the
+    servo squeezes exactly as the grasp did (a position-controlled grasp holds an object by
+    commanding the fingers slightly inside it).
+    """
+
+    name = "position"
+
+    def __init__(self, kp: float = POSITION_KP_NM_PER_RAD, kv: float = POSITION_KV_NMS_PER_RAD):
+        self.kp, self.kv = float(kp), float(kv)
+
+    def attach(self, world: World) -> None:
+        ids = world.finger_actuator_id
+        world.model.actuator_gainprm[ids, 0] = self.kp
+        world.model.actuator_biasprm[ids, :3] = (0.0, -self.kp, -self.kv)
+
+    def capture_reference(self, world: World, holding_torque_nm: np.ndarray) -> None:
+        """Set-points from the current joint positions and the torque that holds the grasp."""
+        world.data.ctrl[world.finger_actuator_id] = world.finger_qpos() + holding_torque_nm / self.kp
+
+    def update(self, world: World, estimate: ContactEstimate) -> None:
+        """Nothing per sample: the set-point stays, the servo runs inside the physics."""

@@ -1,0 +1,339 @@
+"""The simulated world: the hand, one object, the person's hand and a placing fixture.
+
+``World`` owns the compiled ``MjModel``/``MjData`` and the index bookkeeping every other module
+needs (which dofs and actuators belong to which BioTac finger, where each contact sensor's values
+sit in ``sensordata``).  It knows nothing of policies or Gymnasium.
+
+Contacts are read from MuJoCo's own ``contact`` sensors, computed in C during ``mj_step``: one
+``netforce`` sensor per BioTac skin (the total force the finger exerts on the object, world frame)
+and one per-contact sensor per skin (up to ``CONTACTS_PER_SKIN`` contacts: point, normal, force),
+the input of the BioTac model.  A Python loop over ``data.contact`` would cost about as much as
+the physics itself (DESIGN.md, Timing).
+
+Physics options, each chosen for the grasp to hold as a real one does:
+
+- ``timestep`` 1 ms: DESIGN.md allows 1-2 ms; at 1 ms the 5 ms foam contact time constant spans
+  five steps (MuJoCo needs >= 2) and one 10 ms sensor sample is ten substeps in C.
+- ``integrator`` implicitfast: joint damping and the position servos are integrated implicitly,
+  so the light finger links (armature 0.0002 kg·m²) do not ring.
+- ``cone`` elliptic and ``impratio`` 10 (Menagerie's Shadow hand uses 10): friction constraints
+  stiffer than normal ones, so a fingertip grasp does not creep under load.
+- ``iterations`` 50 / ``ls_iterations`` 20: enough Newton iterations for three soft fingertip
+  contacts and a weld to converge every step (checked: solver warnings stay at zero).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from handover_gym import hand
+from handover_gym.objects import FOAM_SOLIMP, FOAM_SOLREF, OBJECT_CONTYPE, ObjectSpec, add_object
+from handover_gym.tripod import nominal_object_pose_B
+
+TIMESTEP_S = 0.001
+FOREARM_POS_M = (0.0, 0.0, 0.05)  # the hand stands upright on a fixed forearm, fingers up (+z)
+CONTACTS_PER_SKIN = 4  # a capsule pad on a flat face gives 1-2 contacts; 4 leaves room for edges
+
+# The person's hand (used for pulls): a point mass on three world-aligned slide joints, driven by
+# position servos whose stiffness is a human arm's (about 300 N/m end-point stiffness, Mussa-Ivaldi
+# et al. 1985, order of magnitude) with the force limit of a one-handed pull on a small object.
+PERSON_STIFFNESS_N_PER_M = 300.0
+PERSON_DAMPING_NS_PER_M = 15.0  # human arm end-point damping, order 10-20 N·s/m
+PERSON_FORCE_LIMIT_N = 20.0
+PERSON_HAND_MASS_KG = 0.2
+PERSON_PARK_POS_M = (0.0, -0.4, 0.3)  # far in front of the palm when not holding the object
+# A human grip is compliant: the person's hold on the object is a soft connect (time constant 20 ms).
+PERSON_GRIP_SOLREF = (0.02, 1.0)
+# The Fig. 1 probe: a person's fingertip (7 mm radius), parked far from the hand when not pressing.
+PROBE_RADIUS_M = 0.007
+PROBE_PARK_POS_M = (0.3, -0.3, 0.3)
+# The placing fixture holds the object still while the fingers close (the paper's operator holds
+# the object while setting the grasp).  Stiff weld: time constant 10 ms.
+FIXTURE_SOLREF = (0.01, 1.0)
+
+
+class PhysicsInstability(RuntimeError):
+    """Raised when a physics step produced NaN/Inf or a MuJoCo warning; ``reason`` says which."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+_INSTABILITY_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_CONTACTFULL,
+    mujoco.mjtWarning.mjWARN_CNSTRFULL,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
+_INSTABILITY_WARNING_IDX = np.array([int(w) for w in _INSTABILITY_WARNINGS])
+
+
+@dataclass(frozen=True)
+class FingerIndex:
+    """Where finger j's quantities live in the model (actuated joints only)."""
+
+    name: str
+    qpos_adr: np.ndarray  # (n_j,) indices into qpos
+    dof_adr: np.ndarray  # (n_j,) indices into qvel / Jacobian columns
+    dof_slice: slice  # the same, as a slice (a finger's joints are consecutive dofs of its chain)
+    actuator_id: np.ndarray  # (n_j,) indices into ctrl
+    effort_limit_nm: np.ndarray  # (n_j,)
+    finger_slice: slice  # this finger's entries in the stacked (10,) arrays of all three fingers
+    biotac_body_id: int
+    biotac_site_id: int
+    skin_geom_id: int
+    netforce_adr: int  # sensordata slice [adr, adr + 7): found, force (3, world), pos (3, world)
+    contacts_adr: int  # sensordata slice of CONTACTS_PER_SKIN x (found, force(3), pos(3), normal(3))
+
+
+def build_spec(obj: ObjectSpec, object_pos_m, object_quat, with_probe: bool = False
+               ) -> tuple[mujoco.MjSpec, hand.HandNames]:
+    """The MjSpec of the whole world: hand, object at the given pose, person hand, fixture, sensors.
+
+    ``with_probe`` adds the probe of the Fig. 1 experiment: a person's fingertip (a 7 mm sphere on a
+    mocap body, so its motion is prescribed) that presses on one BioTac.
+    """
+    spec = mujoco.MjSpec()
+    spec.modelname = f"handover_{obj.shape}"
+    opt = spec.option
+    opt.timestep = TIMESTEP_S
+    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.impratio = 10.0
+    opt.iterations = 50
+    opt.ls_iterations = 20
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+    spec.worldbody.add_light(pos=[0.3, -0.8, 1.2], dir=[-0.3, 0.8, -0.9], diffuse=[0.8, 0.8, 0.8])
+    spec.worldbody.add_light(pos=[-0.5, -0.5, 1.0], dir=[0.5, 0.5, -0.6], diffuse=[0.4, 0.4, 0.4])
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.05], rgba=[0.9, 0.9, 0.88, 1],
+                            contype=0, conaffinity=0)
+    names = hand.add_shadow_hand(spec, forearm_pos_m=FOREARM_POS_M)
+    add_object(spec, obj, object_pos_m, object_quat)
+
+    fixture = spec.worldbody.add_body(name="fixture", mocap=True, pos=list(object_pos_m), quat=list(object_quat))
+    fixture.add_site(name="fixture", size=[0.002, 0, 0])
+    weld = spec.add_equality(name="fixture_hold", type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                             name1="fixture", name2="object_center", solref=list(FIXTURE_SOLREF))
+    weld.active = False
+
+    person = spec.worldbody.add_body(name="person_hand", pos=list(PERSON_PARK_POS_M))
+    for axis_name, axis in (("x", (1, 0, 0)), ("y", (0, 1, 0)), ("z", (0, 0, 1))):
+        person.add_joint(name=f"person_{axis_name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis),
+                         damping=PERSON_DAMPING_NS_PER_M)
+        act = spec.add_actuator(name=f"person_{axis_name}", target=f"person_{axis_name}",
+                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_position(kp=PERSON_STIFFNESS_N_PER_M)
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-PERSON_FORCE_LIMIT_N, PERSON_FORCE_LIMIT_N]
+    person.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.012, 0, 0], mass=PERSON_HAND_MASS_KG,
+                    contype=0, conaffinity=0, rgba=[0.9, 0.6, 0.5, 0.6])
+    person.add_site(name="person_grip", size=[0.002, 0, 0])
+    person.gravcomp = 1.0
+    grip = spec.add_equality(name="person_grip", type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                             name1="person_grip", name2="object_center", solref=list(PERSON_GRIP_SOLREF))
+    grip.active = False
+
+    if with_probe:
+        probe = spec.worldbody.add_body(name="probe", mocap=True, pos=list(PROBE_PARK_POS_M))
+        probe.add_geom(name="probe", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[PROBE_RADIUS_M, 0, 0],
+                       contype=OBJECT_CONTYPE, conaffinity=hand.HAND_CONTYPE, priority=1,
+                       condim=4, friction=[0.5, 0.005, 0.0001], solref=list(FOAM_SOLREF),
+                       solimp=list(FOAM_SOLIMP), rgba=[0.9, 0.6, 0.5, 1])
+
+    # Everything that touches a skin: the object in an episode, the probe in the Fig. 1 experiment.
+    for finger, skin in zip(hand.BIOTAC_FINGERS, names.biotac_skin_geom):
+        spec.add_sensor(name=f"{finger}_netforce", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                        objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=skin,
+                        intprm=[_contact_data_bits("found", "force", "pos"), _REDUCE_NETFORCE, 1])
+        spec.add_sensor(name=f"{finger}_contacts", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                        objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=skin,
+                        intprm=[_contact_data_bits("found", "force", "pos", "normal"), _REDUCE_NONE,
+                                CONTACTS_PER_SKIN])
+    return spec, names
+
+
+# mjSENS_CONTACT intprm = (data bits, reduce, num); data bit order: found, force, torque, dist, pos,
+# normal, tangent (MuJoCo XML reference, sensor/contact).
+_CONTACT_DATA_FIELDS = ("found", "force", "torque", "dist", "pos", "normal", "tangent")
+_REDUCE_NONE, _REDUCE_NETFORCE = 0, 3
+
+
+def _contact_data_bits(*fields: str) -> int:
+    return sum(1 << _CONTACT_DATA_FIELDS.index(f) for f in fields)
+
+
+class World:
+    """Hand + object + person, compiled.  ``step(n)`` runs ``n`` physics steps in C and checks them."""
+
+    def __init__(self, obj: ObjectSpec = ObjectSpec(), object_pose_B=None, with_probe: bool = False):
+        self.object_spec = obj
+        pos_B, quat_B = nominal_object_pose_B() if object_pose_B is None else object_pose_B
+        # The hand stands upright with the wrist held at zero, so B is world-aligned at the palm.
+        object_pos_W = hand.palm_pos_at_zero_pose_m(FOREARM_POS_M) + np.asarray(pos_B, float)
+        self.spec, names = build_spec(obj, object_pos_W, quat_B, with_probe)
+        self.model = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.object_body_id = m.body("object").id
+        self.object_geom_id = m.geom("object").id
+        self.object_qpos_adr = m.joint("object").qposadr[0]
+        self.object_dof_adr = m.joint("object").dofadr[0]
+        self.palm_body_id = m.body("palm").id
+        self.fixture_mocap_id = m.body("fixture").mocapid[0]
+        self.fixture_eq_id = m.equality("fixture_hold").id
+        self.person_grip_eq_id = m.equality("person_grip").id
+        self.person_qpos_adr = np.array([m.joint(f"person_{a}").qposadr[0] for a in "xyz"])
+        self.person_dof_adr = np.array([m.joint(f"person_{a}").dofadr[0] for a in "xyz"])
+        self.person_actuator_id = np.array([m.actuator(f"person_{a}").id for a in "xyz"])
+        self.person_park_pos_W = np.asarray(PERSON_PARK_POS_M, float)
+        self.hold_actuator_id = np.array([m.actuator(name).id for name in names.hold_setpoint_rad])
+        self.hold_setpoint_rad = np.array(list(names.hold_setpoint_rad.values()))
+        self.fingers = self._finger_indices()
+        self.finger_actuator_id = np.concatenate([f.actuator_id for f in self.fingers])
+        self.finger_dof_adr = np.concatenate([f.dof_adr for f in self.fingers])
+        self.finger_qpos_adr = np.concatenate([f.qpos_adr for f in self.fingers])
+        self.finger_effort_limit_nm = np.concatenate([f.effort_limit_nm for f in self.fingers])
+        self._jacp = np.zeros((3, m.nv))
+        self.physics_time_s = 0.0  # wall time spent inside mj_step (for the benchmark)
+        self._warning_counts = np.zeros(len(_INSTABILITY_WARNINGS), dtype=int)
+        # Gather indices into sensordata / site arrays, so each reading is one numpy operation.
+        netforce_adr = np.array([f.netforce_adr for f in self.fingers])
+        self._netforce_found_idx = netforce_adr
+        self._netforce_force_idx = netforce_adr[:, None] + np.arange(1, 4)
+        self._netforce_pos_idx = netforce_adr[:, None] + np.arange(4, 7)
+        self._biotac_site_ids = np.array([f.biotac_site_id for f in self.fingers])
+        self.reset_data()
+
+    # -- construction helpers ----------------------------------------------------------------
+    def _finger_indices(self) -> tuple[FingerIndex, ...]:
+        fingers, start = [], 0
+        for finger in hand.BIOTAC_FINGERS:
+            fingers.append(self._finger_index(finger, start))
+            start = fingers[-1].finger_slice.stop
+        return tuple(fingers)
+
+    def _finger_index(self, finger: str, start: int) -> FingerIndex:
+        m = self.model
+        joints = hand.ACTUATED_JOINTS[finger]
+        act_ids = np.array([m.actuator(f"finger_{j}").id for j in joints])
+        dof_adr = np.array([m.joint(j).dofadr[0] for j in joints])
+        if not np.array_equal(dof_adr, np.arange(dof_adr[0], dof_adr[0] + len(joints))):
+            raise AssertionError(f"{finger} joints are not consecutive dofs: {dof_adr}")
+        return FingerIndex(
+            name=finger,
+            dof_slice=slice(int(dof_adr[0]), int(dof_adr[-1]) + 1),
+            finger_slice=slice(start, start + len(joints)),
+            qpos_adr=np.array([m.joint(j).qposadr[0] for j in joints]),
+            dof_adr=dof_adr,
+            actuator_id=act_ids,
+            effort_limit_nm=m.actuator_forcerange[act_ids, 1].copy(),
+            biotac_body_id=m.body(f"{finger}_biotac").id,
+            biotac_site_id=m.site(f"{finger}_biotac").id,
+            skin_geom_id=m.geom(f"{finger}_skin").id,
+            netforce_adr=m.sensor(f"{finger}_netforce").adr[0],
+            contacts_adr=m.sensor(f"{finger}_contacts").adr[0],
+        )
+
+    # -- state -------------------------------------------------------------------------------
+    def reset_data(self) -> None:
+        """Back to the model's reference state: every joint, control, force, equality and warning."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.ctrl[self.hold_actuator_id] = self.hold_setpoint_rad
+        self.data.ctrl[self.person_actuator_id] = 0.0
+        self._warning_counts[:] = 0
+        mujoco.mj_forward(self.model, self.data)
+
+    def get_state(self) -> np.ndarray:
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, state, spec)
+        return state
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Restore a ``get_state`` snapshot exactly (qpos, qvel, act, ctrl, mocap, eq_active,
+        applied forces, warm start), so that the same snapshot gives the same future bit for bit."""
+        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self._warning_counts[:] = 0
+        mujoco.mj_forward(self.model, self.data)
+
+    # -- stepping ----------------------------------------------------------------------------
+    def step(self, nstep: int) -> None:
+        """Advance ``nstep`` physics steps (in C) and raise ``PhysicsInstability`` on trouble."""
+        start = time.perf_counter()
+        mujoco.mj_step(self.model, self.data, nstep)
+        self.physics_time_s += time.perf_counter() - start
+        counts = self.data.warning.number[_INSTABILITY_WARNING_IDX]
+        if (counts != self._warning_counts).any():
+            new = [mujoco.mjtWarning(w).name for w, c, c0 in zip(_INSTABILITY_WARNINGS, counts, self._warning_counts) if c != c0]
+            self._warning_counts[:] = counts
+            raise PhysicsInstability(f"MuJoCo warning {', '.join(new)} at t={self.data.time:.3f} s")
+        if not np.isfinite(self.data.qacc).all():
+            raise PhysicsInstability(f"non-finite acceleration at t={self.data.time:.3f} s")
+
+    # -- frames and contact readings -----------------------------------------------------------
+    @property
+    def palm_rot_W(self) -> np.ndarray:
+        """Rotation from the palm frame B to world, 3x3."""
+        return self.data.xmat[self.palm_body_id].reshape(3, 3)
+
+    @property
+    def palm_pos_W(self) -> np.ndarray:
+        return self.data.xpos[self.palm_body_id]
+
+    def contact_forces_B(self) -> np.ndarray:
+        """(3, 3): net force each BioTac skin exerts on the object, palm frame B, N (ground truth)."""
+        return self.contact_forces_W() @ self.palm_rot_W
+
+    def contact_forces_W(self) -> np.ndarray:
+        """(3, 3): the same forces in the world frame (N)."""
+        return self.data.sensordata[self._netforce_force_idx]
+
+    def contact_points_W(self) -> np.ndarray:
+        """(3, 3): force-weighted contact point on each skin (world, m); pad centre when untouched."""
+        sd = self.data.sensordata
+        touching = sd[self._netforce_found_idx] > 0
+        if touching.all():
+            return sd[self._netforce_pos_idx]
+        return np.where(touching[:, None], sd[self._netforce_pos_idx], self.pad_points_W())
+
+    def pad_points_W(self) -> np.ndarray:
+        """(3, 3): each finger's grasp point on the skin (``PAD_POINT_E``), world frame."""
+        ids = self._biotac_site_ids
+        return self.data.site_xpos[ids] + self.data.site_xmat[ids].reshape(3, 3, 3) @ PAD_POINT_E
+
+    def touching(self) -> np.ndarray:
+        """(3,) bool: which skins touch something."""
+        return self.data.sensordata[self._netforce_found_idx] > 0
+
+    def joint_torques_for_forces(self, forces_B: np.ndarray, points_W: np.ndarray) -> np.ndarray:
+        """(10,): Σ_j J_j(q_j)ᵀ F_j, the joint torques with which the three fingers exert the forces
+        ``forces_B`` (3, 3; palm frame) at the skin points ``points_W`` (3, 3; world), stacked in
+        ``finger_slice`` order.  Computed as J_Wᵀ (R F_B), one ``mj_jac`` per finger."""
+        forces_W = forces_B @ self.palm_rot_W.T
+        torque = np.empty(len(self.finger_actuator_id))
+        jacp, m, d = self._jacp, self.model, self.data
+        for j, f in enumerate(self.fingers):
+            mujoco.mj_jac(m, d, jacp, None, points_W[j], f.biotac_body_id)
+            torque[f.finger_slice] = forces_W[j] @ jacp[:, f.dof_slice]
+        return torque
+
+    def object_pos_B(self) -> np.ndarray:
+        return self.palm_rot_W.T @ (self.data.xpos[self.object_body_id] - self.palm_pos_W)
+
+    def finger_qpos(self) -> np.ndarray:
+        return self.data.qpos[self.finger_qpos_adr]
+
+
+# Where the BioTac meets the object in the tripod grasp, in the BioTac frame E: the skin point whose
+# normal is 30 degrees from the pad towards the tip, (sin 30, 0, -cos 30), over electrodes 7-10.
+PAD_NORMAL_E = np.array([0.5, 0.0, -np.sqrt(3.0) / 2])
+PAD_POINT_E = np.array([hand.BIOTAC_SKIN_SEGMENT_X_M[1], 0.0, 0.0]) + hand.BIOTAC_SKIN_RADIUS_M * PAD_NORMAL_E

@@ -1,0 +1,38 @@
+"""Sec. III-A: the effort controller holds each paper object through each non-pull perturbation."""
+
+import numpy as np
+import pytest
+
+from handover_gym.holding import run_holding_episode
+from handover_gym.objects import PAPER_SHAPES, ObjectSpec
+from handover_gym.scenarios import NON_PULL_EVENTS, PerturbationEvent
+from handover_gym.session import GraspSession
+
+MAX_DISPLACEMENT_M = 0.015  # bounded: the object moves, the fingers follow, it stays in the grasp
+
+
+@pytest.fixture(scope="module", params=PAPER_SHAPES)
+def session(request):
+    return GraspSession(ObjectSpec(shape=request.param))
+
+
+@pytest.mark.parametrize("event_type", NON_PULL_EVENTS)
+def test_effort_controller_holds_paper_object_through_perturbation(session, event_type):
+    result = run_holding_episode(session, event_type, seed=1)
+    assert result.held, f"{session.world.object_spec.shape} dropped under {event_type}"
+    assert result.max_displacement_m < MAX_DISPLACEMENT_M
+    assert result.max_displacement_m > 1e-4  # the perturbation did act on the object
+    assert session.stats.lost_contact_samples == 0
+
+
+def test_without_the_joint_stiffness_a_push_leaves_the_object_creeping(cube_session):
+    """The ablation behind ``posture_stiffness`` (see EffortController's docstring)."""
+    push = [PerturbationEvent("lateral_right", 0.5, 1.0, 2.0)]
+    displacements = {}
+    for kq in (0.0, 0.6):
+        cube_session.effort.posture_stiffness = kq
+        cube_session.reset(np.random.default_rng(0), push)
+        displacements[kq] = cube_session.run(4.0).max_displacement_m
+    cube_session.effort.posture_stiffness = 0.6
+    assert displacements[0.0] > 3 * displacements[0.6]
+    assert displacements[0.0] > 0.02

@@ -1,0 +1,58 @@
+"""The person's pull, and unstable physics reported rather than ignored."""
+
+import numpy as np
+import pytest
+
+from handover_gym.scenarios import PerturbationEvent
+from handover_gym.world import PERSON_FORCE_LIMIT_N, PhysicsInstability
+
+
+def _person_force_N(world):
+    return np.linalg.norm(world.data.actuator_force[world.person_actuator_id])
+
+
+def test_pull_grips_the_object_and_pulls_harder_when_not_released(cube_session):
+    pull = PerturbationEvent("pull", start=0.2, duration=0.5, magnitude=4.0)
+    cube_session.reset(np.random.default_rng(0), [pull])
+    world = cube_session.world
+    cube_session.run(0.1)
+    assert world.data.eq_active[world.person_grip_eq_id] == 0
+    cube_session.run(0.6)  # t = 0.7 s: end of the ramp
+    assert world.data.eq_active[world.person_grip_eq_id] == 1
+    assert 2.0 < _person_force_N(world) <= 4.0 + 1e-9
+    # a tug of war: nobody releases, the person pulls harder (never beyond the arm's limit) and the
+    # compliant fingers are drawn out with the object until it slips from them
+    peak = 0.0
+    for _ in range(300):
+        cube_session.step()
+        peak = max(peak, _person_force_N(world))
+    assert 1.25 * pull.magnitude < peak <= PERSON_FORCE_LIMIT_N + 1e-9
+    assert world.object_pos_B()[1] < cube_session.settled_object_pos_B[1] - 0.03
+
+
+def test_released_object_goes_with_the_person(cube_session):
+    cube_session.reset(np.random.default_rng(0), [PerturbationEvent("pull", 0.1, 0.5, 4.0)])
+    cube_session.run(0.5)
+    world = cube_session.world
+    cube_session.effort.f_ref_B[:] = 0.0  # let go: no squeeze, no holding torque
+    cube_session.effort.posture_stiffness = 0.0
+    cube_session.run(1.0)
+    cube_session.effort.posture_stiffness = 0.6
+    assert cube_session.world.object_pos_B()[1] < cube_session.settled_object_pos_B[1] - 0.01
+    assert world.object_pos_B()[2] > cube_session.settled_object_pos_B[2] - 0.02  # held up, not dropped
+
+
+def test_nan_state_raises_physics_instability(cube_session):
+    cube_session.reset(np.random.default_rng(0), [])
+    cube_session.world.data.qvel[cube_session.world.object_dof_adr] = np.nan
+    with pytest.raises(PhysicsInstability, match="BADQVEL|non-finite"):
+        cube_session.step()
+
+
+def test_exploding_force_raises_physics_instability(cube_session):
+    cube_session.reset(np.random.default_rng(0), [])
+    world = cube_session.world
+    world.data.xfrc_applied[world.object_body_id, :3] = 1e30
+    with pytest.raises(PhysicsInstability) as err:
+        world.step(10)
+    assert "t=" in err.value.reason
