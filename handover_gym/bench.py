@@ -1,14 +1,17 @@
 """``handover bench``: the cost of the inner loop against the raw physics, measured in one run.
 
-The paper's rotate-then-pull scenario runs through ``GraspSession.step`` (person, force source,
-effort controller with three Jacobians, physics, instability check, bookkeeping).  In that same
+The paper's rotate-then-pull scenario runs through ``GraspSession.step`` (person, BioTac force
+source, effort controller with three Jacobians, physics, instability check, bookkeeping).  In that same
 run ``World.step`` clocks the time spent inside ``mj_step`` itself, so both figures come from the
 same substeps on the same states:
 
 - ``physics_steps_per_s``: substeps per second of ``mj_step`` alone;
 - ``world_steps_per_s``: substeps per second of the whole loop;
 - ``world_over_physics``: their ratio (goal >= 0.85: Python at most 15 % of the physics);
-- ``python_us_per_sample``: the loop's time outside ``mj_step`` per sensor sample.
+- ``python_us_per_sample``: the loop's time outside ``mj_step`` per sensor sample;
+- ``sensor_us_per_sample``: of that, the BioTac model and the paper's estimator (the force
+  source's ``measure``: contacts to readings, tare, Eq. 1-2, frames), and ``sensor_over_physics``,
+  its share of the physics of one sample (goal <= 0.10).
 
 Each figure is the best of ``ROUNDS`` rounds (the usual estimator of a cost when other work on the
 machine can only slow it down).
@@ -33,28 +36,49 @@ SAMPLES_PER_ROUND = 200  # 2 s of episode per round
 ROUNDS = 5
 
 
-def _time_round(session: GraspSession, state: np.ndarray) -> tuple[float, float]:
-    """(loop seconds, mj_step seconds) of one round from ``state``."""
+class _TimedForceSource:
+    """Wraps a force source and clocks its ``measure`` calls."""
+
+    def __init__(self, source):
+        self.source, self.name, self.time_s = source, source.name, 0.0
+
+    def reset(self, world, rng) -> None:
+        self.source.reset(world, rng)
+
+    def measure(self, world):
+        start = time.perf_counter()
+        estimate = self.source.measure(world)
+        self.time_s += time.perf_counter() - start
+        return estimate
+
+
+def _time_round(session: GraspSession, state: np.ndarray) -> tuple[float, float, float]:
+    """(loop seconds, mj_step seconds, sensor seconds) of one round from ``state``."""
     world = session.world
     world.set_state(state)
     session.person.reset()
     session.t0 = world.data.time
     world.physics_time_s = 0.0
+    session.force_source.time_s = 0.0
     start = time.perf_counter()
     for _ in range(SAMPLES_PER_ROUND):
         session.step()
-    return time.perf_counter() - start, world.physics_time_s
+    return time.perf_counter() - start, world.physics_time_s, session.force_source.time_s
 
 
 def run_bench(seed: int = 0) -> dict:
     session = GraspSession()
+    session.force_source = _TimedForceSource(session.force_source)
     session.reset(np.random.default_rng(seed), BENCH_EVENTS)
     state = session.world.get_state()
     rounds = [_time_round(session, state) for _ in range(ROUNDS)]
     loop_s = min(r[0] for r in rounds)
     physics_s = min(r[1] for r in rounds)
+    sensor_s = min(r[2] for r in rounds)
     substeps = SAMPLES_PER_ROUND * session.nstep
     return {
+        "sensor_us_per_sample": 1e6 * sensor_s / SAMPLES_PER_ROUND,
+        "sensor_over_physics": sensor_s / physics_s,
         "physics_steps_per_s": substeps / physics_s,
         "world_steps_per_s": substeps / loop_s,
         "world_over_physics": physics_s / loop_s,

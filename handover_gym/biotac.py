@@ -96,6 +96,12 @@ def estimate_force_E(
     noiseless pad-centre press of 1 N reads ~0.67 N, 2 N reads 2 N and 4 N reads ~5.8 N.
     """
     lam = contact_weights(electrode_delta_counts, params.e_m_counts)
+    return estimate_force_from_weights_E(pdc_delta_counts, lam, params)
+
+
+def estimate_force_from_weights_E(pdc_delta_counts: np.ndarray, lam: np.ndarray, params: BioTacParams) -> np.ndarray:
+    """Eq. 1-2 from the tared PDC and the weights λ of ``contact_weights`` (for callers that need
+    λ again, e.g. for the contact location): see ``estimate_force_E``."""
     force_norm_N = np.maximum(np.asarray(pdc_delta_counts, dtype=float), 0.0) * (
         params.pdc_pa_per_count * contact_area_m2(lam)
     )
@@ -341,24 +347,19 @@ class BioTacArray:
         sensor's E frame), contact_valid (n, C) bool; invalid entries may hold anything (even NaN).
         """
         p = self.params
-        valid_3 = np.asarray(contact_valid, dtype=bool)[..., None]
-        pos_E = np.where(valid_3, contact_pos_E, 0.0)
-        force_E = np.where(valid_3, contact_force_E, 0.0)
-        if pos_E.shape != force_E.shape or pos_E.ndim != 3 or pos_E.shape[0] != self.n_sensors or pos_E.shape[2] != 3:
+        valid = np.asarray(contact_valid, dtype=bool)
+        if (np.shape(contact_pos_E) != np.shape(contact_force_E) or np.ndim(contact_pos_E) != 3
+                or np.shape(contact_pos_E)[0] != self.n_sensors or np.shape(contact_pos_E)[2] != 3
+                or valid.shape != np.shape(contact_pos_E)[:2]):
             raise ValueError(
                 f"contact_pos_E, contact_force_E must be ({self.n_sensors}, C, 3) and contact_valid"
                 f" ({self.n_sensors}, C); got {np.shape(contact_pos_E)}, {np.shape(contact_force_E)},"
                 f" {np.shape(contact_valid)}"
             )
-
-        skin_point_E, outward_normal_E = self.skin_surface_E(pos_E)
-        force_along_normal_N = (force_E * outward_normal_E).sum(axis=-1)  # (n, C)
-        normal_force_N = np.maximum(-force_along_normal_N, 0.0)  # pressing = against the outward normal
-        shear_E = force_E - force_along_normal_N[..., None] * outward_normal_E
-        shear_N = np.sqrt((shear_E * shear_E).sum(axis=-1))
-        patch_shift_m_per_N = p.shear_shift_max_m / (shear_N + p.shear_shift_half_force_N)
-        press_point_E = skin_point_E + patch_shift_m_per_N[..., None] * shear_E
-        electrode_drop_counts = _electrode_drop_counts(p, press_point_E, normal_force_N)
+        if valid.any():
+            normal_force_N, electrode_drop_counts = self._contact_response(contact_pos_E, contact_force_E, valid)
+        else:  # nothing touches any skin: no deformation to compute
+            normal_force_N, electrode_drop_counts = None, None
 
         self._n_samples_since_reset += 1
         warmup_fraction = -math.expm1(-self.time_s / p.warmup_time_constant_s)
@@ -368,11 +369,29 @@ class BioTacArray:
         counts = self._base_counts + warmup_fraction * self._thermal_swing_counts
         counts += self._random_walk_counts
         counts += noise_and_walk_counts[0]
-        counts[:, 0] += p.pdc_counts_per_N * normal_force_N.sum(axis=1)
-        counts[:, 1:] -= electrode_drop_counts
+        if normal_force_N is not None:
+            counts[:, 0] += p.pdc_counts_per_N * normal_force_N.sum(axis=1)
+            counts[:, 1:] -= electrode_drop_counts
         np.rint(counts, out=counts)
         np.minimum(np.maximum(counts, 0.0, out=counts), ADC_MAX_COUNTS, out=counts)
         return BioTacReading(pdc_counts=counts[:, 0], electrode_counts=counts[:, 1:])
+
+    def _contact_response(
+        self, contact_pos_E: np.ndarray, contact_force_E: np.ndarray, valid: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(normal load per contact (n, C) N, electrode drop (n, 19) counts) of the valid contacts."""
+        p = self.params
+        valid_3 = valid[..., None]
+        pos_E = np.where(valid_3, contact_pos_E, 0.0)
+        force_E = np.where(valid_3, contact_force_E, 0.0)
+        skin_point_E, outward_normal_E = self.skin_surface_E(pos_E)
+        force_along_normal_N = (force_E * outward_normal_E).sum(axis=-1)  # (n, C)
+        normal_force_N = np.maximum(-force_along_normal_N, 0.0)  # pressing = against the outward normal
+        shear_E = force_E - force_along_normal_N[..., None] * outward_normal_E
+        shear_N = np.sqrt((shear_E * shear_E).sum(axis=-1))
+        patch_shift_m_per_N = p.shear_shift_max_m / (shear_N + p.shear_shift_half_force_N)
+        press_point_E = skin_point_E + patch_shift_m_per_N[..., None] * shear_E
+        return normal_force_N, _electrode_drop_counts(p, press_point_E, normal_force_N)
 
     def tare(self, n_samples: int = 50) -> None:
         """Record rest levels as the mean of ``n_samples`` contact-free samples (advances the clock).

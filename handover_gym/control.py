@@ -1,40 +1,16 @@
 """The grasp controllers: the paper's effort controller and the position-control comparator.
 
 Both drive the actuated joints of the three BioTac fingers (thumb THJ5..THJ2; first and middle
-finger J4, J3, J2).  The force source ``F`` is pluggable: anything with
-``measure(world) -> ContactEstimate``, the force each finger exerts on the object in the palm frame
-B (N) and where on its skin it acts.  ``OracleForceSource`` reads MuJoCo's contact sensors (the
-``oracle`` ablation); the BioTac estimate is the other source.
+finger J4, J3, J2).  The force source ``F`` is pluggable (``sensing``): the BioTac estimate by default, MuJoCo's true
+contact forces as the ``oracle`` ablation.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple, Protocol
-
 import numpy as np
 
+from handover_gym.sensing import ContactEstimate
 from handover_gym.world import World
-
-
-class ContactEstimate(NamedTuple):
-    forces_B: np.ndarray  # (3, 3): force each BioTac finger exerts on the object, palm frame B, N
-    points_W: np.ndarray  # (3, 3): where on each skin it acts, world frame, m
-
-
-class ForceSource(Protocol):
-    name: str
-
-    def measure(self, world: World) -> ContactEstimate:
-        """The three fingers' contact forces and points as this source perceives them."""
-
-
-class OracleForceSource:
-    """Ground truth from MuJoCo's ``netforce`` contact sensors on the skins."""
-
-    name = "oracle"
-
-    def measure(self, world: World) -> ContactEstimate:
-        return ContactEstimate(world.contact_forces_B(), world.contact_points_W())
 
 
 def set_torque_mode(world: World) -> None:
@@ -48,19 +24,29 @@ class EffortController:
     """The paper's grasping effort controller (Sec. II-A, Algorithm 1 line 19), with the holding
     terms it needs to hold a grasp on its own:
 
-        Γ_j = J_jᵀ F̄_j  +  K_j J_jᵀ (F̄_j − F_j)  +  K_q (q̄_j − q_j)
+        Γ_j = J_jᵀ F̄_j  +  K_j J_jᵀ (F̂̄_j − F̂_j)  +  K_q (q̄_j − q_j)
 
-    F̄_j is finger j's contact force of the settled grasp (palm frame B), F_j the current one from
-    the force source, J_j the Jacobian, w.r.t. finger j's actuated joints and in B, of the contact
-    point the force source reports (the fingerpad point ``PAD_POINT_E`` when it reports no
-    contact), K_j = ``gain`` · I, q̄_j the settled grasp's joint positions and K_q =
-    ``posture_stiffness`` (N·m/rad).  The middle term is the paper's law; the other two are ours:
+    - F̄_j = J_j(q̄_j)^†ᵀ Γ̄_j is the wrench "we set on the hand for the stable grasping", obtained
+      as the paper obtains it from the settled grasp's joint torques Γ̄ (Sec. II-A:
+      F̄ = J(q)^† Γ), palm frame B.
+    - F̂_j is the force source's current estimate (the BioTac's, Eq. 1-2, by default) and F̂̄_j
+      its reading of the settled grasp, the reference line of the paper's Fig. 3.  The paper's
+      feedback term K Jᵀ(F̄ − F) compares the sensor with itself: a sensor bias (the analytic
+      estimate is tens of degrees off under tangential load) cancels in the difference.
+    - J_j is the Jacobian, w.r.t. finger j's actuated joints and in B, of the contact point the
+      force source reports (the fingerpad point when it reports none), K_j = ``gain`` · I, q̄_j
+      the settled grasp's joint positions and K_q = ``posture_stiffness`` (N·m/rad).
+
+    The middle term is the paper's law; the first and last are the terms it leaves implicit:
 
     - **Feed-forward Jᵀ F̄.**  Taken literally, Γ = K Jᵀ(F̄ − F) commands zero torque when the grasp
       is at its reference, so the fingers squeeze only while the force is below F̄ and the grasp
       settles far below it (measured, cube, no perturbation: after 1 s the three forces are 30 %,
-      18 % and 22 % of F̄).  The torque that holds F̄ in static equilibrium is Jᵀ F̄ (virtual work);
-      the paper's term corrects deviations from it.  ``feedforward=False`` gives the literal law.
+      18 % and 22 % of F̄).  The torque that holds F̄ in static equilibrium is Jᵀ F̄ (virtual work).
+      Taking F̄ from the grasp's torques, not from the sensor, matters: the BioTac estimates of a
+      settled grasp do not balance the object's weight (measured, cylinder: their sum is 1.9 N
+      off), and feeding them forward pushed the object 12 mm/s out of the grasp with nobody
+      touching it.  ``feedforward=False`` gives the literal law.
     - **A weak joint stiffness K_q.**  A grasp held by pure force control is statically unstable:
       with constant forces the torques Jᵀ F̄ change with the posture (a negative geometric
       stiffness of order |F̄|·L ≈ 0.1-0.2 N·m/rad here), so after a push the object keeps creeping
@@ -89,22 +75,26 @@ class EffortController:
         self.gain = float(gain)
         self.posture_stiffness = float(posture_stiffness)
         self.feedforward = bool(feedforward)
-        self.f_ref_B: np.ndarray | None = None
+        self.f_hold_B = np.zeros((3, 3))  # F̄ = J^†ᵀ Γ̄: the wrench that holds the grasp
+        self.f_sensed_ref_B: np.ndarray | None = None  # F̂̄: the force source's reading of the settled grasp
         self.q_ref = np.zeros(0)
 
     def attach(self, world: World) -> None:
         set_torque_mode(world)
 
-    def capture_reference(self, world: World, estimate: ContactEstimate) -> None:
-        """F̄ ← the settled grasp's forces (the paper: the initial grasping forces)."""
-        self.f_ref_B = np.array(estimate.forces_B, dtype=float, copy=True)
+    def capture_reference(self, world: World, estimate: ContactEstimate, holding_torque_nm: np.ndarray) -> None:
+        """Capture the settled grasp: F̄ from its joint torques, F̂̄ from the sensor, q̄."""
+        for j, (f, jac_B) in enumerate(zip(world.fingers, world.finger_jacobians_B(estimate.points_W))):
+            self.f_hold_B[j] = np.linalg.pinv(jac_B.T) @ holding_torque_nm[f.finger_slice]
+        self.f_sensed_ref_B = np.array(estimate.forces_B, dtype=float, copy=True)
         self.q_ref = world.finger_qpos().copy()
 
     def update(self, world: World, estimate: ContactEstimate) -> None:
-        if self.f_ref_B is None:
+        if self.f_sensed_ref_B is None:
             raise RuntimeError("EffortController.update before capture_reference")
-        error_B = self.f_ref_B - estimate.forces_B
-        command_B = self.gain * error_B + (self.f_ref_B if self.feedforward else 0.0)
+        command_B = self.gain * (self.f_sensed_ref_B - estimate.forces_B)
+        if self.feedforward:
+            command_B += self.f_hold_B
         torque = world.joint_torques_for_forces(command_B, estimate.points_W)
         if self.posture_stiffness:
             torque += self.posture_stiffness * (self.q_ref - world.finger_qpos())

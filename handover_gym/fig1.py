@@ -12,7 +12,8 @@ person's fingertip (the probe of ``world``, a 7 mm sphere whose motion is prescr
 3. the probe pushes ``PUSH_DEPTH_M`` further in and back out, a minimum-jerk bump of
    ``PUSH_DURATION_S``: the same displacement for both controllers.
 
-The fingertip force is the true contact force on the skin.  A third run with the effort
+The effort controller is fed by the BioTac estimate (``sensing``), as on the real hand; the force
+plotted and compared is the true contact force on the skin.  A third run with the effort
 controller's feedback gain K = 0 shows the effect of the paper's feedback term.
 """
 
@@ -25,7 +26,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from handover_gym.control import EffortController, OracleForceSource, PositionController
+from handover_gym.control import EffortController, PositionController
+from handover_gym.sensing import BioTacForceSource, OracleForceSource
 from handover_gym.scenarios import min_jerk
 from handover_gym.tripod import PREGRASP_POSTURE_RAD
 from handover_gym.world import PAD_NORMAL_E, PAD_POINT_E, PROBE_RADIUS_M, TIMESTEP_S, World
@@ -73,42 +75,44 @@ def _press_to_preload(world: World) -> np.ndarray:
     probe_id = world.model.body("probe").mocapid[0]
     data.mocap_pos[probe_id] = pad_W + (PROBE_RADIUS_M + 0.002) * outward_W
     nstep = round(CONTROL_PERIOD_S / TIMESTEP_S)
-    source = OracleForceSource()
-    while np.linalg.norm(source.measure(world).forces_B[FINGER]) < PRELOAD_N:
+    truth = OracleForceSource()
+    while np.linalg.norm(truth.measure(world).forces_B[FINGER]) < PRELOAD_N:
         data.mocap_pos[probe_id] -= APPROACH_STEP_M * outward_W
         world.step(nstep)
     world.step(round(SETTLE_S / TIMESTEP_S))
     return -outward_W
 
 
-def run_fig1(effort_gain: float = 0.3) -> Fig1Result:
+def run_fig1(effort_gain: float = 0.3, seed: int = 0) -> Fig1Result:
     world = World(with_probe=True)
     probe_id = world.model.body("probe").mocapid[0]
     nstep = round(CONTROL_PERIOD_S / TIMESTEP_S)
     n_samples = round((PUSH_DURATION_S + 2 * SETTLE_S) / CONTROL_PERIOD_S)
     time_s = np.arange(1, n_samples + 1) * CONTROL_PERIOD_S
-    source = OracleForceSource()
+    truth = OracleForceSource()
+    feedback = BioTacForceSource()
     forces: dict[str, np.ndarray] = {}
     for label in ("position", "effort", "effort_no_feedback"):
+        feedback.reset(world, np.random.default_rng(seed))
         inward_W = _press_to_preload(world)
         start_W = world.data.mocap_pos[probe_id].copy()
+        holding_torque = world.data.actuator_force[world.finger_actuator_id].copy()
         if label == "position":
             controller: EffortController | PositionController = PositionController()
             controller.attach(world)
-            controller.capture_reference(world, world.data.actuator_force[world.finger_actuator_id])
+            controller.capture_reference(world, holding_torque)
         else:
             controller = EffortController(gain=effort_gain if label == "effort" else 0.0)
             controller.attach(world)
-            controller.capture_reference(world, source.measure(world))
+            controller.capture_reference(world, feedback.measure(world), holding_torque)
         norms = np.empty(n_samples)
         for k, t in enumerate(time_s):
             s = (t - SETTLE_S) / PUSH_DURATION_S
             depth = PUSH_DEPTH_M * (min_jerk(2 * s) if s < 0.5 else min_jerk(2 - 2 * s))
             world.data.mocap_pos[probe_id] = start_W + depth * inward_W
-            estimate = source.measure(world)
-            controller.update(world, estimate)
+            controller.update(world, feedback.measure(world))
             world.step(nstep)
-            norms[k] = np.linalg.norm(source.measure(world).forces_B[FINGER])
+            norms[k] = np.linalg.norm(truth.measure(world).forces_B[FINGER])
         forces[label] = norms
     return Fig1Result(time_s, forces)
 

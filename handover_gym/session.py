@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from handover_gym.control import EffortController, ForceSource, OracleForceSource, PositionController
+from handover_gym.control import EffortController, PositionController
+from handover_gym.sensing import ForceSource, make_force_source
 from handover_gym.grasp import GraspParams, GraspResult, close_grasp
 from handover_gym.objects import ObjectSpec
 from handover_gym.person import Person
@@ -39,14 +40,14 @@ class GraspSession:
     """World + controller + force source + person: the inner loop of one episode."""
 
     def __init__(self, obj: ObjectSpec = ObjectSpec(), controller: str = "effort",
-                 force_source: ForceSource | None = None, effort_gain: float = 0.3,
+                 force_source: str | ForceSource = "biotac", effort_gain: float = 0.3,
                  posture_stiffness: float = 0.6,
                  grasp_params: GraspParams = GraspParams(), world: World | None = None):
         if controller not in ("effort", "position"):
             raise ValueError(f"controller must be one of ('effort', 'position'), got {controller!r}")
         self.world = world if world is not None else World(obj)
         self.controller_name = controller
-        self.force_source = force_source if force_source is not None else OracleForceSource()
+        self.force_source = make_force_source(force_source) if isinstance(force_source, str) else force_source
         self.effort = EffortController(gain=effort_gain, posture_stiffness=posture_stiffness)
         self.servo = PositionController()
         self.grasp_params = grasp_params
@@ -69,11 +70,13 @@ class GraspSession:
 
     def reset(self, rng: np.random.Generator, events: Sequence[PerturbationEvent] = (),
               record: bool = False) -> None:
-        """Close a new grasp, capture its reference forces F̄, and arm the person's events."""
+        """Tare the sensors, close a new grasp, capture its reference forces F̄, arm the person."""
+        self.force_source.reset(self.world, rng)
         self.grasp = close_grasp(self.world, rng, self.grasp_params, self.servo)
         if self.controller_name == "effort":
             self.effort.attach(self.world)
-            self.effort.capture_reference(self.world, self.force_source.measure(self.world))
+            holding_torque = self.world.data.actuator_force[self.world.finger_actuator_id]
+            self.effort.capture_reference(self.world, self.force_source.measure(self.world), holding_torque)
         self.person = Person(self.world, events)
         self.person.reset()
         self.t0 = self.world.data.time

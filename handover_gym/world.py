@@ -90,7 +90,7 @@ class FingerIndex:
     biotac_site_id: int
     skin_geom_id: int
     netforce_adr: int  # sensordata slice [adr, adr + 7): found, force (3, world), pos (3, world)
-    contacts_adr: int  # sensordata slice of CONTACTS_PER_SKIN x (found, force(3), pos(3), normal(3))
+    contacts_adr: int  # sensordata slice of CONTACTS_PER_SKIN x (found, force (3, contact frame), pos (3))
 
 
 def build_spec(obj: ObjectSpec, object_pos_m, object_quat, with_probe: bool = False
@@ -155,7 +155,7 @@ def build_spec(obj: ObjectSpec, object_pos_m, object_quat, with_probe: bool = Fa
                         intprm=[_contact_data_bits("found", "force", "pos"), _REDUCE_NETFORCE, 1])
         spec.add_sensor(name=f"{finger}_contacts", type=mujoco.mjtSensor.mjSENS_CONTACT,
                         objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=skin,
-                        intprm=[_contact_data_bits("found", "force", "pos", "normal"), _REDUCE_NONE,
+                        intprm=[_contact_data_bits("found", "force", "pos"), _REDUCE_NONE,
                                 CONTACTS_PER_SKIN])
     return spec, names
 
@@ -313,6 +313,15 @@ class World:
     def touching(self) -> np.ndarray:
         """(3,) bool: which skins touch something."""
         return self.data.sensordata[self._netforce_found_idx] > 0
+
+    def finger_jacobians_B(self, points_W: np.ndarray) -> list[np.ndarray]:
+        """J_j(q_j) (3, n_j) of each finger's skin point ``points_W[j]`` w.r.t. its actuated joints,
+        palm frame B (the paper's finger Jacobians, Sec. II-A)."""
+        jacobians = []
+        for j, f in enumerate(self.fingers):
+            mujoco.mj_jac(self.model, self.data, self._jacp, None, points_W[j], f.biotac_body_id)
+            jacobians.append(self.palm_rot_W.T @ self._jacp[:, f.dof_slice])
+        return jacobians
 
     def joint_torques_for_forces(self, forces_B: np.ndarray, points_W: np.ndarray) -> np.ndarray:
         """(10,): Σ_j J_j(q_j)ᵀ F_j, the joint torques with which the three fingers exert the forces

@@ -3,37 +3,41 @@
 import numpy as np
 import pytest
 
-from handover_gym.control import ContactEstimate, EffortController, OracleForceSource, PositionController
+from handover_gym.control import EffortController, PositionController
+from handover_gym.sensing import ContactEstimate, OracleForceSource
 from handover_gym.grasp import close_grasp
 from handover_gym.session import GraspSession
 
 
 def test_effort_law_matches_the_formula(cube_world, rng):
-    close_grasp(cube_world, rng)
-    source = OracleForceSource()
-    estimate = source.measure(cube_world)
+    result = close_grasp(cube_world, rng)
+    estimate = OracleForceSource().measure(cube_world)
     controller = EffortController(gain=0.3, posture_stiffness=0.6)
     controller.attach(cube_world)
-    controller.capture_reference(cube_world, estimate)
+    controller.capture_reference(cube_world, estimate, result.holding_torque_nm)
+    # F̄ = J^†ᵀ Γ̄ (paper Sec. II-A) reproduces the settled grasp's torques through Jᵀ
+    np.testing.assert_allclose(cube_world.joint_torques_for_forces(controller.f_hold_B, estimate.points_W)[4:],
+                               result.holding_torque_nm[4:], atol=1e-9)  # first and middle finger: J square
     perturbed = ContactEstimate(estimate.forces_B + np.array([[0.2, -0.1, 0.05], [0, 0, 0], [0, 0.1, 0]]),
                                 estimate.points_W)
     controller.update(cube_world, perturbed)
     expected = cube_world.joint_torques_for_forces(
-        controller.f_ref_B + 0.3 * (controller.f_ref_B - perturbed.forces_B), estimate.points_W)
+        controller.f_hold_B + 0.3 * (estimate.forces_B - perturbed.forces_B), estimate.points_W)
     ctrl = cube_world.data.ctrl[cube_world.finger_actuator_id]
     np.testing.assert_allclose(ctrl, expected, atol=1e-12)  # q = q̄ here: no posture term
 
 
-def test_feedforward_holds_the_reference_where_the_literal_law_lets_it_sag(cube_session):
+@pytest.mark.parametrize("force_source", ["biotac", "oracle"])
+def test_feedforward_holds_the_grasp_where_the_literal_law_lets_it_sag(force_source):
+    session = GraspSession(force_source=force_source)
     results = {}
     for feedforward in (True, False):
-        cube_session.effort.feedforward = feedforward
-        cube_session.reset(np.random.default_rng(0), [])
-        f_ref = np.linalg.norm(cube_session.effort.f_ref_B, axis=1)
-        cube_session.run(1.0)
-        results[feedforward] = np.linalg.norm(cube_session.world.contact_forces_B(), axis=1) / f_ref
-    cube_session.effort.feedforward = True
-    assert np.all(np.abs(results[True] - 1.0) < 0.1)
+        session.effort.feedforward = feedforward
+        session.reset(np.random.default_rng(0), [])
+        settled = np.linalg.norm(session.world.contact_forces_B(), axis=1)
+        session.run(1.0)
+        results[feedforward] = np.linalg.norm(session.world.contact_forces_B(), axis=1) / settled
+    assert np.all(np.abs(results[True] - 1.0) < 0.15)
     assert np.all(results[False] < 0.6)
 
 

@@ -34,10 +34,10 @@ def test_released_object_goes_with_the_person(cube_session):
     cube_session.reset(np.random.default_rng(0), [PerturbationEvent("pull", 0.1, 0.5, 4.0)])
     cube_session.run(0.5)
     world = cube_session.world
-    cube_session.effort.f_ref_B[:] = 0.0  # let go: no squeeze, no holding torque
-    cube_session.effort.posture_stiffness = 0.0
+    effort = cube_session.effort
+    effort.gain, effort.feedforward, effort.posture_stiffness = 0.0, False, 0.0  # let go: zero torque
     cube_session.run(1.0)
-    cube_session.effort.posture_stiffness = 0.6
+    effort.gain, effort.feedforward, effort.posture_stiffness = 0.3, True, 0.6
     assert cube_session.world.object_pos_B()[1] < cube_session.settled_object_pos_B[1] - 0.01
     assert world.object_pos_B()[2] > cube_session.settled_object_pos_B[2] - 0.02  # held up, not dropped
 
