@@ -13,6 +13,9 @@ same substeps on the same states:
   source's ``measure``: contacts to readings, tare, Eq. 1-2, frames), and ``sensor_over_physics``,
   its share of the physics of one sample (goal <= 0.10).
 
+``world_over_physics_oracle`` is the same ratio with the ground-truth force source instead of the
+BioTac (the inner loop without the sensor model).
+
 Each figure is the best of ``ROUNDS`` rounds (the usual estimator of a cost when other work on the
 machine can only slow it down).
 """
@@ -66,15 +69,19 @@ def _time_round(session: GraspSession, state: np.ndarray) -> tuple[float, float,
     return time.perf_counter() - start, world.physics_time_s, session.force_source.time_s
 
 
-def run_bench(seed: int = 0) -> dict:
-    session = GraspSession()
+def _run_rounds(force_source: str, seed: int) -> tuple[GraspSession, float, float, float]:
+    """(session, best loop s, best mj_step s, best sensor s) over ``ROUNDS`` rounds."""
+    session = GraspSession(force_source=force_source)
     session.force_source = _TimedForceSource(session.force_source)
     session.reset(np.random.default_rng(seed), BENCH_EVENTS)
     state = session.world.get_state()
     rounds = [_time_round(session, state) for _ in range(ROUNDS)]
-    loop_s = min(r[0] for r in rounds)
-    physics_s = min(r[1] for r in rounds)
-    sensor_s = min(r[2] for r in rounds)
+    return session, min(r[0] for r in rounds), min(r[1] for r in rounds), min(r[2] for r in rounds)
+
+
+def run_bench(seed: int = 0) -> dict:
+    session, loop_s, physics_s, sensor_s = _run_rounds("biotac", seed)
+    _, oracle_loop_s, oracle_physics_s, _ = _run_rounds("oracle", seed)
     substeps = SAMPLES_PER_ROUND * session.nstep
     return {
         "sensor_us_per_sample": 1e6 * sensor_s / SAMPLES_PER_ROUND,
@@ -82,6 +89,7 @@ def run_bench(seed: int = 0) -> dict:
         "physics_steps_per_s": substeps / physics_s,
         "world_steps_per_s": substeps / loop_s,
         "world_over_physics": physics_s / loop_s,
+        "world_over_physics_oracle": oracle_physics_s / oracle_loop_s,
         "python_us_per_sample": 1e6 * (loop_s - physics_s) / SAMPLES_PER_ROUND,
         "substeps_per_sample": session.nstep,
         "timestep_s": session.world.model.opt.timestep,

@@ -24,10 +24,18 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 N_ELECTRODES = 19
 ADC_MAX_COUNTS = 4095.0  # 12-bit ADC: counts 0..4095
+
+# The skin as a capsule around the E-frame x axis.  The electrode table puts the electrodes on a core of
+# radius about 7 mm around that axis (|y| <= 6.8 mm at the sides, z = -7 mm on the pad) spanning x in
+# [-13.6, +6.3] mm; the skin is about 28 x 14 x 14 mm [NV: Narang et al. 2021].  A 7.5 mm radius around
+# the segment x in [-13.5, 0.5] mm gives a 29 mm long, 15 mm wide skin over every electrode.
+SKIN_RADIUS_M = 0.0075
+SKIN_AXIS_X_M = (-0.0135, 0.0005)
 
 
 def _load_electrode_table() -> np.ndarray:
@@ -55,17 +63,141 @@ ELECTRODE_POS_E = _ELECTRODE_TABLE[:, 1:4].copy()  # (19, 3) m, on the core surf
 ELECTRODE_NORMAL_E = _ELECTRODE_TABLE[:, 4:7] / np.linalg.norm(_ELECTRODE_TABLE[:, 4:7], axis=1, keepdims=True)
 ELECTRODE_RADIUS_M = _half_nearest_neighbour_distance_m(ELECTRODE_POS_E)  # (19,) m
 ELECTRODE_DISC_AREA_M2 = np.pi * ELECTRODE_RADIUS_M**2  # (19,) m^2, pi r_i^2 of Eq. 1
-_ELECTRODE_SQUARED_NORM_M2 = (ELECTRODE_POS_E**2).sum(axis=1)  # (19,) m^2
-_MINUS_TWICE_ELECTRODE_POS_T_E = np.ascontiguousarray(-2.0 * ELECTRODE_POS_E.T)  # (3, 19) m
 for _array in (
     ELECTRODE_POS_E,
     ELECTRODE_NORMAL_E,
     ELECTRODE_RADIUS_M,
     ELECTRODE_DISC_AREA_M2,
-    _ELECTRODE_SQUARED_NORM_M2,
-    _MINUS_TWICE_ELECTRODE_POS_T_E,
 ):
     _array.flags.writeable = False
+
+
+# ---- compiled inner loops ------------------------------------------------------------------------
+# The model runs once per sensor sample for three sensors of a few contacts each: dozens of tiny array
+# operations, whose numpy call overhead (about 100 us a sample, 40 % of the physics) dwarfs the
+# arithmetic.  numba compiles these loops once (cached on disk); they hold the model's arithmetic,
+# the classes below hold its state.
+
+
+@numba.njit(cache=True)
+def project_onto_skin(px, py, pz, skin_radius_m, skin_x_min_m, skin_x_max_m):
+    """The capsule skin's point nearest to (px, py, pz) and its outward unit normal, as 6 floats.
+
+    Points slightly inside or outside the skin (penetration, another collision mesh) are projected
+    radially from the capsule's axis segment; on the axis the normal is zero (no pressing direction).
+    """
+    ax = min(max(px, skin_x_min_m), skin_x_max_m)
+    ox, oy, oz = px - ax, py, pz
+    inv = 1.0 / max(math.sqrt(ox * ox + oy * oy + oz * oz), 1e-12)
+    nx, ny, nz = ox * inv, oy * inv, oz * inv
+    return ax + skin_radius_m * nx, skin_radius_m * ny, skin_radius_m * nz, nx, ny, nz
+
+
+@numba.njit(cache=True)
+def _skin_surface_kernel(points_E, skin_radius_m, skin_x_min_m, skin_x_max_m, surface_E, normal_E):
+    for k in range(points_E.shape[0]):
+        sx, sy, sz, nx, ny, nz = project_onto_skin(points_E[k, 0], points_E[k, 1], points_E[k, 2],
+                                                   skin_radius_m, skin_x_min_m, skin_x_max_m)
+        surface_E[k, 0], surface_E[k, 1], surface_E[k, 2] = sx, sy, sz
+        normal_E[k, 0], normal_E[k, 1], normal_E[k, 2] = nx, ny, nz
+
+
+@numba.njit(cache=True)
+def _deformation_kernel(pos_E, force_E, valid, skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m,
+                        shear_shift_half_force_N, electrode_pos_E, decay_length_m, drop_max_counts,
+                        drop_force_scale_N, normal_load_N, electrode_drop_counts):
+    """Skin response of n sensors to their contacts (in place into the last two arguments).
+
+    Each valid contact (point ``pos_E`` (n, C, 3) m and force of the object on the skin
+    ``force_E`` (n, C, 3) N) is projected onto the capsule skin (``project_onto_skin``); its force splits into the
+    normal load (against the outward normal, >= 0) and the shear, which shifts the deformation patch
+    along itself by ``shift_max |f_t| / (|f_t| + f_half)``.  Every electrode sees a local load, the
+    sum over contacts of the normal load times a Gaussian (length ``decay_length_m``) of its distance
+    to the shifted patch; its drop saturates: ``drop_max (1 - exp(-load / f0))``.
+    ``normal_load_N`` (n,) receives the total normal load, ``electrode_drop_counts`` (n, 19) the drops.
+    """
+    n, n_contacts = valid.shape
+    n_electrodes = electrode_pos_E.shape[0]
+    inv_two_length_sq = 0.5 / (decay_length_m * decay_length_m)
+    for j in range(n):
+        total = 0.0
+        for e in range(n_electrodes):
+            electrode_drop_counts[j, e] = 0.0  # used as the local load until the saturation below
+        for c in range(n_contacts):
+            if not valid[j, c]:
+                continue
+            sx, sy, sz, nx, ny, nz = project_onto_skin(pos_E[j, c, 0], pos_E[j, c, 1], pos_E[j, c, 2],
+                                                       skin_radius_m, skin_x_min_m, skin_x_max_m)
+            fx, fy, fz = force_E[j, c, 0], force_E[j, c, 1], force_E[j, c, 2]
+            along = fx * nx + fy * ny + fz * nz
+            load = max(-along, 0.0)
+            tx, ty, tz = fx - along * nx, fy - along * ny, fz - along * nz
+            shift = shear_shift_max_m / (math.sqrt(tx * tx + ty * ty + tz * tz) + shear_shift_half_force_N)
+            qx, qy, qz = sx + shift * tx, sy + shift * ty, sz + shift * tz
+            total += load
+            for e in range(n_electrodes):
+                dx = qx - electrode_pos_E[e, 0]
+                dy = qy - electrode_pos_E[e, 1]
+                dz = qz - electrode_pos_E[e, 2]
+                electrode_drop_counts[j, e] += load * math.exp(-(dx * dx + dy * dy + dz * dz) * inv_two_length_sq)
+        normal_load_N[j] = total
+        for e in range(n_electrodes):
+            electrode_drop_counts[j, e] = -drop_max_counts * math.expm1(-electrode_drop_counts[j, e] / drop_force_scale_N)
+
+
+@numba.njit(cache=True)
+def _counts_kernel(base_counts, warmup_fraction, thermal_swing_counts, random_walk_counts, standard_normal,
+                   step_std_counts, pdc_counts_per_N, normal_load_N, electrode_drop_counts, counts):
+    """One frame of raw counts (n, 20: PDC, then the 19 electrodes), in place into ``counts``.
+
+    rest + warm-up drift + random walk (advanced in place by one step) + white noise, the PDC up by
+    its sensitivity times the normal load, the electrodes down by their drop; rounded to whole counts
+    and clipped to the 12-bit range.  ``standard_normal`` (2, n, 20): noise, walk step.
+    """
+    n, n_channels = counts.shape
+    for j in range(n):
+        for k in range(n_channels):
+            random_walk_counts[j, k] += step_std_counts[1, 0, k] * standard_normal[1, j, k]
+            value = (base_counts[j, k] + warmup_fraction * thermal_swing_counts[j, k] + random_walk_counts[j, k]
+                     + step_std_counts[0, 0, k] * standard_normal[0, j, k])
+            if k == 0:
+                value += pdc_counts_per_N * normal_load_N[j]
+            else:
+                value -= electrode_drop_counts[j, k - 1]
+            counts[j, k] = min(max(np.rint(value), 0.0), ADC_MAX_COUNTS)
+
+
+@numba.njit(cache=True)
+def _estimate_kernel(pdc_delta_counts, electrode_delta_counts, e_m_counts, pa_per_count, disc_area_m2,
+                     electrode_normal_E, electrode_pos_E, force_E, centre_E, weight_sum):
+    """Paper Eq. 1-2 for n sensors (in place into the last three arguments).
+
+    λ_i = clip(ē_i / e_m, 0, 1); a = Σ λ_i π r_i²; |f| = P a with P = max(pdc_delta, 0) · Pa/count;
+    direction −Σ λ_i n̂_i / |Σ λ_i n̂_i| (the force of the object on the fingertip, into the sensor).
+    Also the λ-weighted electrode centre ``centre_E`` (n, 3) and ``weight_sum`` Σ λ_i (n,).
+    """
+    n, n_electrodes = electrode_delta_counts.shape
+    for j in range(n):
+        area = 0.0
+        wsum = 0.0
+        sx = sy = sz = 0.0
+        cx = cy = cz = 0.0
+        for e in range(n_electrodes):
+            lam = min(max(electrode_delta_counts[j, e] / e_m_counts, 0.0), 1.0)
+            area += lam * disc_area_m2[e]
+            wsum += lam
+            sx += lam * electrode_normal_E[e, 0]
+            sy += lam * electrode_normal_E[e, 1]
+            sz += lam * electrode_normal_E[e, 2]
+            cx += lam * electrode_pos_E[e, 0]
+            cy += lam * electrode_pos_E[e, 1]
+            cz += lam * electrode_pos_E[e, 2]
+        magnitude = max(pdc_delta_counts[j], 0.0) * pa_per_count * area
+        scale = magnitude / max(math.sqrt(sx * sx + sy * sy + sz * sz), 1e-12)
+        force_E[j, 0], force_E[j, 1], force_E[j, 2] = -scale * sx, -scale * sy, -scale * sz
+        inv = 1.0 / max(wsum, 1e-12)
+        centre_E[j, 0], centre_E[j, 1], centre_E[j, 2] = cx * inv, cy * inv, cz * inv
+        weight_sum[j] = wsum
 
 
 def contact_weights(electrode_delta_counts: np.ndarray, e_m: float = -400.0) -> np.ndarray:
@@ -95,22 +227,23 @@ def estimate_force_E(
     calibration press: P grows linearly with force while a grows too, so with the default parameters a
     noiseless pad-centre press of 1 N reads ~0.67 N, 2 N reads 2 N and 4 N reads ~5.8 N.
     """
-    lam = contact_weights(electrode_delta_counts, params.e_m_counts)
-    return estimate_force_from_weights_E(pdc_delta_counts, lam, params)
+    return estimate_force_and_centre_E(pdc_delta_counts, electrode_delta_counts, params)[0]
 
 
-def estimate_force_from_weights_E(pdc_delta_counts: np.ndarray, lam: np.ndarray, params: BioTacParams) -> np.ndarray:
-    """Eq. 1-2 from the tared PDC and the weights λ of ``contact_weights`` (for callers that need
-    λ again, e.g. for the contact location): see ``estimate_force_E``."""
-    force_norm_N = np.maximum(np.asarray(pdc_delta_counts, dtype=float), 0.0) * (
-        params.pdc_pa_per_count * contact_area_m2(lam)
-    )
-    weighted_normal_E = lam @ ELECTRODE_NORMAL_E
-    weighted_normal_length = np.sqrt((weighted_normal_E * weighted_normal_E).sum(axis=-1))
-    # Every electrode normal has n_z <= -0.22, so the weighted normal vanishes only with all lambda = 0,
-    # where the force norm is 0 too: the floor only avoids 0 / 0.
-    scale = force_norm_N / np.maximum(weighted_normal_length, 1e-12)
-    return -scale[..., None] * weighted_normal_E
+def estimate_force_and_centre_E(
+    pdc_delta_counts: np.ndarray, electrode_delta_counts: np.ndarray, params: BioTacParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``estimate_force_E`` and, from the same weights λ, the λ-weighted electrode centre (..., 3)
+    (where the contact presses, on the core) and Σ λ (...), zero where nothing presses."""
+    electrode_delta = np.asarray(electrode_delta_counts, dtype=float)
+    lead = electrode_delta.shape[:-1]
+    electrode_delta = np.ascontiguousarray(electrode_delta.reshape(-1, N_ELECTRODES))
+    pdc_delta = np.ascontiguousarray(np.broadcast_to(np.asarray(pdc_delta_counts, dtype=float), lead).reshape(-1))
+    n = electrode_delta.shape[0]
+    force_E, centre_E, weight_sum = np.empty((n, 3)), np.empty((n, 3)), np.empty(n)
+    _estimate_kernel(pdc_delta, electrode_delta, params.e_m_counts, params.pdc_pa_per_count,
+                     ELECTRODE_DISC_AREA_M2, ELECTRODE_NORMAL_E, ELECTRODE_POS_E, force_E, centre_E, weight_sum)
+    return force_E.reshape(lead + (3,)), centre_E.reshape(lead + (3,)), weight_sum.reshape(lead)
 
 
 @dataclass(frozen=True)
@@ -207,33 +340,22 @@ class BioTacParams:
             object.__setattr__(self, "pdc_pa_per_count", _calibrated_pdc_pa_per_count(self))
 
 
-def _electrode_drop_counts(params: BioTacParams, press_point_E: np.ndarray, normal_force_N: np.ndarray) -> np.ndarray:
-    """Noiseless electrode drop (counts, >= 0) from pressing contacts.
-
-    press_point_E (..., C, 3) deformation centres, normal_force_N (..., C) >= 0 -> (..., 19).
-    Each electrode sees a local load, the sum over contacts of the normal force times a Gaussian of
-    its distance to the deformation centre; the drop saturates in that load.
-    """
-    squared_distance_m2 = (  # (..., C, 19): |q|^2 - 2 q.e + |e|^2
-        (press_point_E * press_point_E).sum(axis=-1)[..., None]
-        + press_point_E @ _MINUS_TWICE_ELECTRODE_POS_T_E
-        + _ELECTRODE_SQUARED_NORM_M2
-    )
-    spread = np.exp(squared_distance_m2 * (-0.5 / params.electrode_drop_decay_length_m**2))
-    local_load_N = (normal_force_N[..., None, :] @ spread)[..., 0, :]  # (..., 19)
-    return -params.electrode_drop_max_counts * np.expm1(local_load_N * (-1.0 / params.electrode_drop_force_scale_N))
-
-
 def _calibrated_pdc_pa_per_count(params: BioTacParams) -> float:
     """Pa per PDC count such that the reference press is estimated with the right magnitude.
 
     For the noiseless reference press, P a = |f_ref| with P = pdc_delta * pa_per_count, so
     pa_per_count = |f_ref| / (pdc_delta * a_ref).
     """
-    press_point_E = np.asarray(params.calibration_point_E, dtype=float).reshape(1, 3)
-    force_N = np.array([params.calibration_force_N])
-    electrode_delta_counts = -_electrode_drop_counts(params, press_point_E, force_N)
-    reference_area_m2 = contact_area_m2(contact_weights(electrode_delta_counts, params.e_m_counts))
+    press_point_E = np.asarray(params.calibration_point_E, dtype=float).reshape(1, 1, 3)
+    # a normal press: the calibration point's outward normal is -z on the pad, so the force is +z
+    force_E = np.array([[[0.0, 0.0, params.calibration_force_N]]])
+    normal_load_N, drop_counts = np.empty(1), np.empty((1, N_ELECTRODES))
+    _deformation_kernel(press_point_E, force_E, np.ones((1, 1), dtype=np.bool_), SKIN_RADIUS_M, *SKIN_AXIS_X_M,
+                        params.shear_shift_max_m, params.shear_shift_half_force_N, ELECTRODE_POS_E,
+                        params.electrode_drop_decay_length_m, params.electrode_drop_max_counts,
+                        params.electrode_drop_force_scale_N, normal_load_N, drop_counts)
+    electrode_delta_counts = -drop_counts
+    reference_area_m2 = float(contact_area_m2(contact_weights(electrode_delta_counts[0], params.e_m_counts)))
     reference_pdc_delta_counts = params.pdc_counts_per_N * params.calibration_force_N
     if reference_area_m2 <= 0 or reference_pdc_delta_counts <= 0:
         raise ValueError("the calibration press produces no contact area or no PDC change")
@@ -265,9 +387,9 @@ class BioTacArray:
         n_sensors: int = 3,
         params: BioTacParams = BioTacParams(),
         rng: np.random.Generator | None = None,
-        skin_radius_m: float = 0.0075,
-        skin_axis_x_min_m: float = -0.0135,
-        skin_axis_x_max_m: float = 0.0005,
+        skin_radius_m: float = SKIN_RADIUS_M,
+        skin_axis_x_min_m: float = SKIN_AXIS_X_M[0],
+        skin_axis_x_max_m: float = SKIN_AXIS_X_M[1],
     ) -> None:
         if n_sensors < 1:
             raise ValueError("n_sensors must be >= 1")
@@ -280,9 +402,9 @@ class BioTacArray:
         self.skin_radius_m = float(skin_radius_m)
         self.skin_axis_x_min_m = float(skin_axis_x_min_m)
         self.skin_axis_x_max_m = float(skin_axis_x_max_m)
-        self._skin_axis_start_E = np.array([self.skin_axis_x_min_m, 0.0, 0.0])
-        self._skin_axis_end_E = np.array([self.skin_axis_x_max_m, 0.0, 0.0])
         self._dt_s = 1.0 / params.sample_rate_hz
+        self._normal_load_N = np.empty(n_sensors)  # kernel outputs, reused every sample
+        self._electrode_drop_counts = np.empty((n_sensors, N_ELECTRODES))
         # Channel 0 is the PDC, channels 1..19 the electrodes; (n, 20) arrays hold all of them.
         # _step_std_counts[0] scales the measurement noise, [1] the random-walk step, of every channel.
         self._step_std_counts = np.empty((2, 1, 1 + N_ELECTRODES))
@@ -331,12 +453,12 @@ class BioTacArray:
         Contacts reported slightly inside or outside the skin (penetration, another collision mesh) are
         projected radially onto the capsule. On the capsule axis the normal is zero (no pressing direction).
         """
-        nearest_axis_point_E = np.minimum(np.maximum(contact_pos_E, self._skin_axis_start_E), self._skin_axis_end_E)
-        outward_normal_E = contact_pos_E - nearest_axis_point_E
-        outward_normal_E *= (1.0 / np.maximum(np.sqrt((outward_normal_E * outward_normal_E).sum(axis=-1)), 1e-12))[
-            ..., None
-        ]
-        return nearest_axis_point_E + self.skin_radius_m * outward_normal_E, outward_normal_E
+        points_E = np.ascontiguousarray(np.asarray(contact_pos_E, dtype=float).reshape(-1, 3))
+        surface_E, normal_E = np.empty_like(points_E), np.empty_like(points_E)
+        _skin_surface_kernel(points_E, self.skin_radius_m, self.skin_axis_x_min_m, self.skin_axis_x_max_m,
+                             surface_E, normal_E)
+        shape = np.shape(contact_pos_E)
+        return surface_E.reshape(shape), normal_E.reshape(shape)
 
     def sample(
         self, contact_pos_E: np.ndarray, contact_force_E: np.ndarray, contact_valid: np.ndarray
@@ -348,50 +470,29 @@ class BioTacArray:
         """
         p = self.params
         valid = np.asarray(contact_valid, dtype=bool)
-        if (np.shape(contact_pos_E) != np.shape(contact_force_E) or np.ndim(contact_pos_E) != 3
-                or np.shape(contact_pos_E)[0] != self.n_sensors or np.shape(contact_pos_E)[2] != 3
-                or valid.shape != np.shape(contact_pos_E)[:2]):
+        shape = np.shape(contact_pos_E)
+        if (len(shape) != 3 or shape[0] != self.n_sensors or shape[2] != 3 or np.shape(contact_force_E) != shape
+                or valid.shape != shape[:2]):
             raise ValueError(
                 f"contact_pos_E, contact_force_E must be ({self.n_sensors}, C, 3) and contact_valid"
                 f" ({self.n_sensors}, C); got {np.shape(contact_pos_E)}, {np.shape(contact_force_E)},"
                 f" {np.shape(contact_valid)}"
             )
-        if valid.any():
-            normal_force_N, electrode_drop_counts = self._contact_response(contact_pos_E, contact_force_E, valid)
-        else:  # nothing touches any skin: no deformation to compute
-            normal_force_N, electrode_drop_counts = None, None
+        normal_load_N, electrode_drop_counts = self._normal_load_N, self._electrode_drop_counts
+        _deformation_kernel(np.ascontiguousarray(contact_pos_E, dtype=float),
+                            np.ascontiguousarray(contact_force_E, dtype=float), valid, self.skin_radius_m,
+                            self.skin_axis_x_min_m, self.skin_axis_x_max_m, p.shear_shift_max_m,
+                            p.shear_shift_half_force_N, ELECTRODE_POS_E, p.electrode_drop_decay_length_m,
+                            p.electrode_drop_max_counts, p.electrode_drop_force_scale_N, normal_load_N,
+                            electrode_drop_counts)
 
         self._n_samples_since_reset += 1
         warmup_fraction = -math.expm1(-self.time_s / p.warmup_time_constant_s)
-        noise_and_walk_counts = self._step_std_counts * self._rng.standard_normal((2, self.n_sensors, 1 + N_ELECTRODES))
-        self._random_walk_counts += noise_and_walk_counts[1]
-
-        counts = self._base_counts + warmup_fraction * self._thermal_swing_counts
-        counts += self._random_walk_counts
-        counts += noise_and_walk_counts[0]
-        if normal_force_N is not None:
-            counts[:, 0] += p.pdc_counts_per_N * normal_force_N.sum(axis=1)
-            counts[:, 1:] -= electrode_drop_counts
-        np.rint(counts, out=counts)
-        np.minimum(np.maximum(counts, 0.0, out=counts), ADC_MAX_COUNTS, out=counts)
+        counts = np.empty((self.n_sensors, 1 + N_ELECTRODES))
+        _counts_kernel(self._base_counts, warmup_fraction, self._thermal_swing_counts, self._random_walk_counts,
+                       self._rng.standard_normal((2, self.n_sensors, 1 + N_ELECTRODES)), self._step_std_counts,
+                       p.pdc_counts_per_N, normal_load_N, electrode_drop_counts, counts)
         return BioTacReading(pdc_counts=counts[:, 0], electrode_counts=counts[:, 1:])
-
-    def _contact_response(
-        self, contact_pos_E: np.ndarray, contact_force_E: np.ndarray, valid: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(normal load per contact (n, C) N, electrode drop (n, 19) counts) of the valid contacts."""
-        p = self.params
-        valid_3 = valid[..., None]
-        pos_E = np.where(valid_3, contact_pos_E, 0.0)
-        force_E = np.where(valid_3, contact_force_E, 0.0)
-        skin_point_E, outward_normal_E = self.skin_surface_E(pos_E)
-        force_along_normal_N = (force_E * outward_normal_E).sum(axis=-1)  # (n, C)
-        normal_force_N = np.maximum(-force_along_normal_N, 0.0)  # pressing = against the outward normal
-        shear_E = force_E - force_along_normal_N[..., None] * outward_normal_E
-        shear_N = np.sqrt((shear_E * shear_E).sum(axis=-1))
-        patch_shift_m_per_N = p.shear_shift_max_m / (shear_N + p.shear_shift_half_force_N)
-        press_point_E = skin_point_E + patch_shift_m_per_N[..., None] * shear_E
-        return normal_force_N, _electrode_drop_counts(p, press_point_E, normal_force_N)
 
     def tare(self, n_samples: int = 50) -> None:
         """Record rest levels as the mean of ``n_samples`` contact-free samples (advances the clock).

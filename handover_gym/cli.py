@@ -2,6 +2,7 @@
 
     handover figure position-vs-effort --out DIR   Fig. 1 (PNG + position_vs_effort.json)
     handover bench --out DIR                       inner-loop cost against the raw physics
+    handover sensor-report --out DIR               BioTac estimate against the true contact forces
     handover paper --out DIR                       the main job: the paper experiment and its report
 
 Parsing is argparse's; each subcommand's work lives in its own module.
@@ -29,6 +30,12 @@ def _bench(args: argparse.Namespace) -> dict:
     return write_bench(args.out)
 
 
+def _sensor_report(args: argparse.Namespace) -> dict:
+    from handover_gym.sensor_report import write_sensor_report
+
+    return write_sensor_report(args.out)
+
+
 def _paper(args: argparse.Namespace) -> dict:
     from handover_gym.report import write_paper_report
 
@@ -45,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="measure the inner loop against the raw physics")
     bench.add_argument("--out", type=Path, required=True, help="output directory")
     bench.set_defaults(run=_bench)
+    sensor = sub.add_parser("sensor-report", help="BioTac estimate (Eq. 1-2) against the true contact forces")
+    sensor.add_argument("--out", type=Path, required=True, help="output directory")
+    sensor.set_defaults(run=_sensor_report)
     paper = sub.add_parser("paper", help="run the paper experiment and write its report")
     paper.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
     paper.set_defaults(run=_paper)

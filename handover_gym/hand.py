@@ -31,16 +31,14 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from handover_gym.biotac import SKIN_AXIS_X_M, SKIN_RADIUS_M
+
 DEG = np.pi / 180.0
 
 # ---- BioTac geometry (frame E) -------------------------------------------------------------
-# The skin is a capsule around the E-frame x axis.  The electrode table puts the electrodes on a
-# core of radius about 7 mm around that axis (|y| <= 6.8 mm at the sides, z = -7 mm on the pad)
-# and spanning x in [-13.6, +6.3] mm; the skin is about 28 x 14 x 14 mm [NV].  A capsule of radius
-# 7.5 mm whose segment runs x in [-13.5, 0.5] mm gives a 29 mm long, 15 mm wide skin that covers
-# every electrode with a thin fluid/skin layer.
-BIOTAC_SKIN_RADIUS_M = 0.0075
-BIOTAC_SKIN_SEGMENT_X_M = (-0.0135, 0.0005)
+# The skin capsule is the sensor model's (``biotac``: radius 7.5 mm around x in [-13.5, 0.5] mm).
+BIOTAC_SKIN_RADIUS_M = SKIN_RADIUS_M
+BIOTAC_SKIN_SEGMENT_X_M = SKIN_AXIS_X_M
 # Rigid core/back of the sensor between the mount and the skin (hard plastic, does not deform).
 BIOTAC_CORE_RADIUS_M = 0.0065
 # Mount-to-E-origin distance.  The fingertip is about 49 mm beyond J2 and the BioTac sits 8 mm past

@@ -15,21 +15,76 @@ from __future__ import annotations
 
 from typing import NamedTuple, Protocol
 
+import numba
 import numpy as np
 
 from handover_gym import hand
 from handover_gym.biotac import (
+    ELECTRODE_DISC_AREA_M2,
+    ELECTRODE_NORMAL_E,
     ELECTRODE_POS_E,
+    SKIN_AXIS_X_M,
+    SKIN_RADIUS_M,
     BioTacArray,
     BioTacParams,
     BioTacReading,
-    contact_weights,
-    estimate_force_from_weights_E,
+    _estimate_kernel,
+    project_onto_skin,
 )
 from handover_gym.world import CONTACTS_PER_SKIN, PAD_POINT_E, World
 
 FORCE_SOURCES = ("biotac", "oracle")
 _CONTACT_ROW = 7  # per-contact sensor values: found, force (3: normal, tangential, contact frame), pos (3)
+
+
+@numba.njit(cache=True)
+def _sensor_frames_kernel(rows, net_W, rot_E, origin_W, points_E, forces_E, valid):
+    """Each skin's contacts in its own BioTac frame (in place into the last three arguments).
+
+    ``rows`` (3, C, 7): MuJoCo's per-contact sensor values (found, force in the contact frame, point
+    in world); ``net_W`` (3, 3): each skin's net force on the object (world).  The net force is
+    shared among a skin's contacts in proportion to their normal forces (exact for the single
+    contact a capsule pad makes on a face); it is turned into the object's force on the skin.
+    """
+    n, n_contacts = valid.shape
+    for j in range(n):
+        total = 0.0
+        for c in range(n_contacts):
+            valid[j, c] = rows[j, c, 0] > 0
+            if valid[j, c]:
+                total += rows[j, c, 1]
+        for c in range(n_contacts):
+            share = rows[j, c, 1] / max(total, 1e-12) if valid[j, c] else 0.0
+            for k in range(3):
+                p = 0.0
+                f = 0.0
+                for i in range(3):
+                    p += (rows[j, c, 4 + i] - origin_W[j, i]) * rot_E[j, i, k]
+                    f += net_W[j, i] * rot_E[j, i, k]
+                points_E[j, c, k] = p
+                forces_E[j, c, k] = -share * f
+
+
+@numba.njit(cache=True)
+def _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, rot_E, origin_W, palm_rot_W, pad_point_E,
+                             forces_B, points_W):
+    """The finger's force on the object in the palm frame (Algorithm 1, line 2: E -> world -> B) and
+    the contact point in world: the λ-weighted electrode centre projected onto the skin, or the pad
+    point where nothing presses (in place into the last two arguments)."""
+    for j in range(object_on_tip_E.shape[0]):
+        if weight_sum[j] > 0:
+            sx, sy, sz, _, _, _ = project_onto_skin(centre_E[j, 0], centre_E[j, 1], centre_E[j, 2],
+                                                    SKIN_RADIUS_M, SKIN_AXIS_X_M[0], SKIN_AXIS_X_M[1])
+        else:
+            sx, sy, sz = pad_point_E[0], pad_point_E[1], pad_point_E[2]
+        finger_on_object_W = np.zeros(3)
+        for i in range(3):
+            points_W[j, i] = origin_W[j, i] + rot_E[j, i, 0] * sx + rot_E[j, i, 1] * sy + rot_E[j, i, 2] * sz
+            finger_on_object_W[i] = -(rot_E[j, i, 0] * object_on_tip_E[j, 0] + rot_E[j, i, 1] * object_on_tip_E[j, 1]
+                                      + rot_E[j, i, 2] * object_on_tip_E[j, 2])
+        for k in range(3):
+            forces_B[j, k] = (finger_on_object_W[0] * palm_rot_W[0, k] + finger_on_object_W[1] * palm_rot_W[1, k]
+                              + finger_on_object_W[2] * palm_rot_W[2, k])
 
 
 class ContactEstimate(NamedTuple):
@@ -72,11 +127,7 @@ class BioTacForceSource:
 
     def __init__(self, params: BioTacParams = BioTacParams()):
         self.params = params
-        self.sensors = BioTacArray(
-            n_sensors=len(hand.BIOTAC_FINGERS), params=params, rng=np.random.default_rng(0),
-            skin_radius_m=hand.BIOTAC_SKIN_RADIUS_M, skin_axis_x_min_m=hand.BIOTAC_SKIN_SEGMENT_X_M[0],
-            skin_axis_x_max_m=hand.BIOTAC_SKIN_SEGMENT_X_M[1],
-        )
+        self.sensors = BioTacArray(n_sensors=len(hand.BIOTAC_FINGERS), params=params, rng=np.random.default_rng(0))
         self.last_reading: BioTacReading | None = None
         self.last_force_E = np.zeros((3, 3))  # force of the object on each fingertip, frame E (sensor's sign)
         self.last_estimate: ContactEstimate | None = None
@@ -93,44 +144,29 @@ class BioTacForceSource:
 
     def contacts_E(self, world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each skin's contacts in its own BioTac frame: points (3, C, 3) m, forces of the object on
-        the skin (3, C, 3) N, validity (3, C).
-
-        The skin's net contact force (MuJoCo's ``netforce`` sensor, world frame) is shared among
-        its contacts in proportion to their normal forces: exact for the single contact a capsule
-        pad makes on a face, and it spares reconstructing each contact's frame in Python.
-        """
+        the skin (3, C, 3) N, validity (3, C) (see ``_sensor_frames_kernel``)."""
         sd = world.data.sensordata
         rows = sd[self._rows_idx].reshape(3, CONTACTS_PER_SKIN, _CONTACT_ROW)
-        valid = rows[..., 0] > 0
-        normal_force = np.where(valid, rows[..., 1], 0.0)
-        share = normal_force / np.maximum(normal_force.sum(axis=1, keepdims=True), 1e-12)  # (3, C)
-        rot_E = world.data.site_xmat[self._site_ids].reshape(3, 3, 3)  # columns: E axes in world
-        origin_W = world.data.site_xpos[self._site_ids]
-        points_E = (rows[..., 4:7] - origin_W[:, None, :]) @ rot_E
-        object_on_skin_E = -(sd[self._net_idx][:, None, :] @ rot_E)  # (3, 1, 3): minus skin-on-object
-        return points_E, share[..., None] * object_on_skin_E, valid
+        points_E, forces_E = np.empty((3, CONTACTS_PER_SKIN, 3)), np.empty((3, CONTACTS_PER_SKIN, 3))
+        valid = np.empty((3, CONTACTS_PER_SKIN), dtype=np.bool_)
+        _sensor_frames_kernel(rows, sd[self._net_idx], world.data.site_xmat[self._site_ids].reshape(3, 3, 3),
+                              world.data.site_xpos[self._site_ids], points_E, forces_E, valid)
+        return points_E, forces_E, valid
 
     def measure(self, world: World) -> ContactEstimate:
-        points_E, forces_E, valid = self.contacts_E(world)
-        reading = self.sensors.sample(points_E, forces_E, valid)
+        reading = self.sensors.sample(*self.contacts_E(world))
         pdc_delta, electrode_delta = self.sensors.tared(reading)
-        lam = contact_weights(electrode_delta, self.params.e_m_counts)
-        object_on_tip_E = estimate_force_from_weights_E(pdc_delta, lam, self.params)
+        object_on_tip_E, centre_E, weight_sum = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+        p = self.params
+        _estimate_kernel(pdc_delta, electrode_delta, p.e_m_counts, p.pdc_pa_per_count, ELECTRODE_DISC_AREA_M2,
+                         ELECTRODE_NORMAL_E, ELECTRODE_POS_E, object_on_tip_E, centre_E, weight_sum)
+        forces_B, points_W = np.empty((3, 3)), np.empty((3, 3))
+        _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum,
+                                 world.data.site_xmat[self._site_ids].reshape(3, 3, 3),
+                                 world.data.site_xpos[self._site_ids], world.palm_rot_W, PAD_POINT_E, forces_B, points_W)
         self.last_reading, self.last_force_E = reading, object_on_tip_E
-        rot_E = world.data.site_xmat[self._site_ids].reshape(3, 3, 3)
-        # finger on object = -(object on fingertip); E -> world -> B (Algorithm 1, line 2)
-        finger_on_object_W = -(rot_E @ object_on_tip_E[:, :, None])[:, :, 0]
-        forces_B = finger_on_object_W @ world.palm_rot_W
-        self.last_estimate = ContactEstimate(forces_B, self._contact_points_W(world, lam, rot_E))
+        self.last_estimate = ContactEstimate(forces_B, points_W)
         return self.last_estimate
-
-    def _contact_points_W(self, world: World, lam: np.ndarray, rot_E: np.ndarray) -> np.ndarray:
-        """λ-weighted electrode centre projected onto the skin; the pad point where nothing presses."""
-        weight = lam.sum(axis=1, keepdims=True)  # (3, 1)
-        centre_E = (lam @ ELECTRODE_POS_E) / np.maximum(weight, 1e-12)
-        surface_E, _ = self.sensors.skin_surface_E(centre_E)
-        surface_E = np.where(weight > 0, surface_E, PAD_POINT_E)
-        return world.data.site_xpos[self._site_ids] + (rot_E @ surface_E[:, :, None])[:, :, 0]
 
 
 def make_force_source(name: str, params: BioTacParams = BioTacParams()) -> ForceSource:

@@ -11,9 +11,11 @@ from handover_gym.session import GraspSession
 MAX_DISPLACEMENT_M = 0.015  # bounded: the object moves, the fingers follow, it stays in the grasp
 
 
-@pytest.fixture(scope="module", params=PAPER_SHAPES)
+@pytest.fixture(scope="module", params=[(s, f) for s in PAPER_SHAPES for f in ("biotac", "oracle")],
+                ids=lambda p: f"{p[0]}-{p[1]}")
 def session(request):
-    return GraspSession(ObjectSpec(shape=request.param))
+    shape, force_source = request.param
+    return GraspSession(ObjectSpec(shape=shape), force_source=force_source)
 
 
 @pytest.mark.parametrize("event_type", NON_PULL_EVENTS)

@@ -1,0 +1,99 @@
+"""The BioTac force source: contacts into sensor frames, tare, Eq. 1-2 estimate, palm frame."""
+
+import json
+
+import numpy as np
+import pytest
+
+from handover_gym.biotac import BioTacParams
+from handover_gym.grasp import close_grasp
+from handover_gym.sensing import BioTacForceSource, make_force_source
+from handover_gym.sensor_report import write_sensor_report
+from handover_gym.session import GraspSession
+
+
+def _angle_deg(a, b):
+    return np.degrees(np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1, 1)))
+
+
+def test_contacts_in_sensor_frames_carry_the_true_net_force(cube_world):
+    source = BioTacForceSource()
+    source.reset(cube_world, np.random.default_rng(0))
+    close_grasp(cube_world, np.random.default_rng(0))
+    points_E, forces_E, valid = source.contacts_E(cube_world)
+    assert valid.any(axis=1).all()
+    for j, f in enumerate(cube_world.fingers):
+        rot_E = cube_world.data.site_xmat[f.biotac_site_id].reshape(3, 3)
+        object_on_skin_W = rot_E @ forces_E[j][valid[j]].sum(axis=0)
+        np.testing.assert_allclose(object_on_skin_W, -cube_world.contact_forces_W()[j], atol=1e-9)
+        radial = np.linalg.norm(points_E[j][valid[j]][:, 1:], axis=1)  # the pad is a capsule about x_E
+        assert np.all(np.abs(radial - 0.0075) < 0.0015)
+
+
+def test_no_contact_reads_only_the_noise_floor_after_the_tare(cube_world):
+    source = BioTacForceSource()
+    source.reset(cube_world, np.random.default_rng(1))
+    cube_world.reset_data()  # the fingers touch nothing
+    readings = np.array([source.measure(cube_world).forces_B for _ in range(50)])
+    assert np.abs(readings).max() < 0.01  # a few counts of noise: millinewtons, not a contact
+    noiseless = BioTacForceSource(BioTacParams(noise_scale=0.0, drift_scale=0.0))
+    noiseless.reset(cube_world, np.random.default_rng(1))
+    np.testing.assert_array_equal(noiseless.measure(cube_world).forces_B, 0.0)
+
+
+def test_settled_grasp_estimate_is_a_biotac_not_a_perfect_sensor(cube_world):
+    source = BioTacForceSource()
+    source.reset(cube_world, np.random.default_rng(2))
+    close_grasp(cube_world, np.random.default_rng(2))
+    estimate = source.measure(cube_world)
+    true_B = cube_world.contact_forces_B()
+    for j in range(3):
+        angle = _angle_deg(estimate.forces_B[j], true_B[j])
+        ratio = np.linalg.norm(estimate.forces_B[j]) / np.linalg.norm(true_B[j])
+        assert 1.0 < angle < 60.0
+        assert 0.4 < ratio < 2.0
+        # the estimated contact point is on the right fingertip, within a few mm of the true one
+        assert np.linalg.norm(estimate.points_W[j] - cube_world.contact_points_W()[j]) < 0.006
+
+
+def test_same_seed_same_estimates_bit_for_bit():
+    runs = []
+    for seed in (5, 5, 6):
+        session = GraspSession(force_source="biotac")
+        session.reset(np.random.default_rng(seed), [])
+        estimates = []
+        for _ in range(30):
+            session.step()
+            estimates.append(session.force_source.last_estimate.forces_B.copy())
+        runs.append(np.array(estimates))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert not np.array_equal(runs[0], runs[2])
+
+
+def test_noise_scale_scales_the_estimate_noise(cube_world):
+    jitter = {}
+    for scale in (0.0, 5.0):
+        source = BioTacForceSource(BioTacParams(noise_scale=scale, drift_scale=0.0))
+        source.reset(cube_world, np.random.default_rng(3))
+        close_grasp(cube_world, np.random.default_rng(3))
+        cube_world.data.qvel[:] = 0.0
+        samples = np.array([source.measure(cube_world).forces_B for _ in range(40)])  # same physics state
+        jitter[scale] = samples.std(axis=0).max()
+    assert jitter[0.0] < 1e-12  # only rounding: the same contact reads the same without noise
+    assert jitter[5.0] > 0.01
+
+
+def test_unknown_force_source_is_rejected():
+    with pytest.raises(ValueError, match="force_source must be one of"):
+        make_force_source("camera")
+
+
+def test_sensor_report_errors_are_neither_zero_nor_useless(tmp_path):
+    report = write_sensor_report(tmp_path)
+    assert json.loads((tmp_path / "sensor_report.json").read_text()) == report
+    assert (tmp_path / "sensor_estimate_vs_truth.png").stat().st_size > 10_000
+    for finger, stats in report["fingers"].items():
+        assert stats["samples_in_contact"] > 1000, finger
+        assert 1.0 < stats["direction_error_median_deg"] < 45.0, finger
+        assert stats["direction_error_p90_deg"] > stats["direction_error_median_deg"]
+        assert abs(stats["magnitude_error_median_rel"]) < 0.5, finger
