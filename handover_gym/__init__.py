@@ -5,3 +5,7 @@ effort controller of Gómez Eguíluz et al., IROS 2017, while a person perturbs 
 """
 
 __version__ = "0.1.0"
+
+from gymnasium.envs.registration import register
+
+register(id="handover_gym/ShadowHandover-v0", entry_point="handover_gym.env:ShadowHandoverEnv")

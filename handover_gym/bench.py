@@ -98,6 +98,97 @@ def run_bench(seed: int = 0) -> dict:
 
 def write_bench(out_dir: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = run_bench()
+    figures = run_bench() | run_env_bench()
     (out_dir / "bench.json").write_text(json.dumps(figures, indent=2) + "\n")
     return figures
+
+
+# ---- the Gymnasium environment ----------------------------------------------------------------
+
+ENV_STEPS = 2000
+VEC_STEPS = 1000
+
+
+def _env_rollout(env, steps: int, seed: int) -> tuple[float, int]:
+    """(seconds, env steps) of ``steps`` hold-only steps with default kwargs, resetting as needed."""
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(0)
+        if terminated or truncated:
+            env.reset()
+    return time.perf_counter() - start, steps
+
+
+def run_env_bench(seed: int = 0) -> dict:
+    """The environment's figures, each from its own timed loop of hold-only steps:
+
+    - ``env_steps_per_s``: one process, default kwargs (sampled scenarios, resets included), the
+      grasp bank prefilled for every object the sampler draws;
+    - ``env_over_physics``: ``mj_step`` time inside those steps over their wall time (one run);
+    - ``reset_ms``: a reset with the grasp bank warm; ``reset_cold_ms``: the first reset of an
+      object, when the bank closes its grasps; ``episode_ms``: the steps of one 4 s episode;
+    - ``vec2_speedup``: two ``AsyncVectorEnv`` worker processes over one (same env, one object so
+      that the workers' banks are warm), and ``vec1_over_inprocess``: one worker process over the
+      same env stepped in this process — the cost of the vector env's inter-process round trip.
+    """
+    import gymnasium as gym
+
+    from handover_gym.env import ShadowHandoverEnv
+    from handover_gym.scenarios import paper_protocol
+
+    env = ShadowHandoverEnv()
+    scenario = paper_protocol()[0]
+    start = time.perf_counter()
+    env.reset(seed=seed, options={"scenario": scenario})
+    reset_cold_s = time.perf_counter() - start
+    start = time.perf_counter()
+    for k in range(20):
+        env.reset(seed=seed + k, options={"scenario": scenario})
+    reset_s = (time.perf_counter() - start) / 20
+    env.prefill_grasp_bank()
+    env.reset(seed=seed)
+    sessions = list(env._sessions.values())
+    physics_before = sum(s.world.physics_time_s for s in sessions)
+    start = time.perf_counter()
+    for _ in range(ENV_STEPS):
+        _, _, terminated, truncated, _ = env.step(0)
+        if terminated or truncated:
+            env.reset()
+    elapsed = time.perf_counter() - start
+    physics_s = sum(s.world.physics_time_s for s in sessions) - physics_before
+    env.close()
+
+    def async_rate(n: int) -> float:
+        envs = gym.make_vec("handover_gym/ShadowHandover-v0", num_envs=n, vectorization_mode="async",
+                            object={"shape": "cube"})
+        return _vec_rate(envs, n)
+
+    def inprocess_rate() -> float:
+        envs = gym.make_vec("handover_gym/ShadowHandover-v0", num_envs=1, vectorization_mode="sync",
+                            object={"shape": "cube"})
+        return _vec_rate(envs, 1)
+
+    one_worker = async_rate(1)
+    return {
+        "env_steps_per_s": ENV_STEPS / elapsed,
+        "env_over_physics": physics_s / elapsed,
+        "reset_ms": 1e3 * reset_s,
+        "reset_cold_ms": 1e3 * reset_cold_s,
+        "episode_ms": 1e3 * elapsed / ENV_STEPS * 400,
+        "vec2_speedup": async_rate(2) / one_worker,
+        "vec1_over_inprocess": one_worker / inprocess_rate(),
+    }
+
+
+def _vec_rate(envs, n: int, seed: int = 0) -> float:
+    envs.reset(seed=seed)
+    actions = np.zeros(n, dtype=np.int64)
+    for _ in range(50):  # warm the workers' grasp banks
+        envs.step(actions)
+    start = time.perf_counter()
+    for _ in range(VEC_STEPS):
+        envs.step(actions)
+    rate = n * VEC_STEPS / (time.perf_counter() - start)
+    envs.close()
+    return rate

@@ -3,6 +3,8 @@
     handover figure position-vs-effort --out DIR   Fig. 1 (PNG + position_vs_effort.json)
     handover bench --out DIR                       inner-loop cost against the raw physics
     handover sensor-report --out DIR               BioTac estimate against the true contact forces
+    handover make-suites --out DIR                 the fixed scenario suites (eval/suites/*.json)
+    handover video --scenario FILE.json --out clip.mp4   a clip of one episode
     handover paper --out DIR                       the main job: the paper experiment and its report
 
 Parsing is argparse's; each subcommand's work lives in its own module.
@@ -36,6 +38,18 @@ def _sensor_report(args: argparse.Namespace) -> dict:
     return write_sensor_report(args.out)
 
 
+def _make_suites(args: argparse.Namespace) -> dict:
+    from handover_gym.suites import write_suites
+
+    return write_suites(args.out)
+
+
+def _video(args: argparse.Namespace) -> dict:
+    from handover_gym.video import write_video
+
+    return write_video(args.scenario, args.out, release_at_s=args.release_at)
+
+
 def _paper(args: argparse.Namespace) -> dict:
     from handover_gym.report import write_paper_report
 
@@ -55,6 +69,15 @@ def build_parser() -> argparse.ArgumentParser:
     sensor = sub.add_parser("sensor-report", help="BioTac estimate (Eq. 1-2) against the true contact forces")
     sensor.add_argument("--out", type=Path, required=True, help="output directory")
     sensor.set_defaults(run=_sensor_report)
+    suites = sub.add_parser("make-suites", help="write the fixed scenario suites from their seeds")
+    suites.add_argument("--out", type=Path, default=Path("eval/suites"), help="output directory (default: eval/suites)")
+    suites.set_defaults(run=_make_suites)
+    video = sub.add_parser("video", help="record one episode of a scenario as a video")
+    video.add_argument("--scenario", type=Path, required=True, help="a JSON file holding one scenario")
+    video.add_argument("--out", type=Path, required=True, help="the video file (.mp4)")
+    video.add_argument("--release-at", type=float, default=None,
+                       help="release at this time (s); default: never release")
+    video.set_defaults(run=_video)
     paper = sub.add_parser("paper", help="run the paper experiment and write its report")
     paper.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
     paper.set_defaults(run=_paper)

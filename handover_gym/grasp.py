@@ -20,6 +20,8 @@ The nominal object pose and pre-grasp posture are in ``tripod``.
 
 from __future__ import annotations
 
+import json
+import zlib
 from dataclasses import dataclass
 
 import mujoco
@@ -104,3 +106,41 @@ def close_grasp(world: World, rng: np.random.Generator, params: GraspParams = Gr
         object_pos_B=world.object_pos_B(),
         in_contact=world.touching(),
     )
+
+
+@dataclass(frozen=True)
+class BankedGrasp:
+    """A settled grasp: the full physics state (``World.get_state``) and its holding torques."""
+
+    state: np.ndarray
+    holding_torque_nm: np.ndarray
+
+
+class GraspBank:
+    """Settled grasps built once per process and per object, drawn at every reset.
+
+    Closing a grasp costs 0.8 s of simulated time (about a fifth of an episode's cost); RL resets
+    thousands of times.  The bank closes ``size`` grasps of an object the first time it is asked
+    for it, each with its own randomised placement, posture and closing forces, and then hands out
+    one of them per episode, drawn with the episode's generator.  The k-th grasp of an object is
+    closed with the generator seeded by (k, a checksum of the object spec), so every process builds
+    the same bank and an episode is the same whatever ran before it.
+    """
+
+    def __init__(self, size: int = 8, params: GraspParams = GraspParams()):
+        if size < 1:
+            raise ValueError(f"grasp bank size must be >= 1, got {size}")
+        self.size = size
+        self.params = params
+        self._grasps: dict = {}
+
+    def draw(self, world: World, servo: PositionController, rng: np.random.Generator) -> BankedGrasp:
+        key = world.object_spec
+        if key not in self._grasps:
+            checksum = zlib.crc32(json.dumps(key.to_dict(), sort_keys=True).encode())
+            grasps = []
+            for k in range(self.size):
+                result = close_grasp(world, np.random.default_rng([k, checksum]), self.params, servo)
+                grasps.append(BankedGrasp(world.get_state(), result.holding_torque_nm))
+            self._grasps[key] = grasps
+        return self._grasps[key][int(rng.integers(self.size))]

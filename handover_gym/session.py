@@ -15,15 +15,28 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from handover_gym.control import EffortController, PositionController
+from handover_gym.control import EffortController, PositionController, set_torque_mode
 from handover_gym.sensing import ForceSource, make_force_source
-from handover_gym.grasp import GraspParams, GraspResult, close_grasp
+from handover_gym.grasp import GraspBank, GraspParams, close_grasp
 from handover_gym.objects import ObjectSpec
 from handover_gym.person import Person
 from handover_gym.scenarios import PerturbationEvent
 from handover_gym.world import TIMESTEP_S, World
 
 CONTROL_PERIOD_S = 0.01  # one BioTac sample (about 100 Hz on the real sensor)
+# Opening after a release: each fingertip pulled back along its holding force with 1 N, about the
+# grasp's own force, so the fingers clear the object within a few tens of milliseconds.
+OPEN_FORCE_N = 1.0
+
+
+@dataclass
+class SampleTruth:
+    """Ground truth of the latest sample (for outcomes and analysis; never an observation)."""
+
+    peak_force_N: float = 0.0  # largest fingertip force norm now
+    offset_B: np.ndarray = field(default_factory=lambda: np.zeros(3))  # object from its settled place
+    displacement_m: float = 0.0
+    touching: int = 3  # fingertips touching the object
 
 
 @dataclass
@@ -53,11 +66,13 @@ class GraspSession:
         self.grasp_params = grasp_params
         self.nstep = round(CONTROL_PERIOD_S / TIMESTEP_S)
         self.person = Person(self.world, ())
-        self.grasp: GraspResult | None = None
         self.t0 = 0.0
+        self.released_at_s: float | None = None
         self.settled_object_pos_B = np.zeros(3)
         self.stats = HoldStats()
+        self.sample = SampleTruth()
         self.record = False
+        self.last_estimate = None  # the force source's reading of the latest sample
 
     @property
     def controller(self) -> EffortController | PositionController:
@@ -65,44 +80,71 @@ class GraspSession:
 
     @property
     def time_s(self) -> float:
-        """Time since the hold began (the scenario clock)."""
-        return self.world.data.time - self.t0
+        """Time since the hold began (the scenario clock, s; rounded to the nanosecond so that the
+        sum of 1 ms steps reads as the sample times it stands for)."""
+        return round(self.world.data.time - self.t0, 9)
 
     def reset(self, rng: np.random.Generator, events: Sequence[PerturbationEvent] = (),
-              record: bool = False) -> None:
-        """Tare the sensors, close a new grasp, capture its reference forces F̄, arm the person."""
+              record: bool = False, bank: GraspBank | None = None) -> None:
+        """Tare the sensors, close a new grasp (or draw a settled one from ``bank``), capture its
+        reference forces F̄, arm the person."""
         self.force_source.reset(self.world, rng)
-        self.grasp = close_grasp(self.world, rng, self.grasp_params, self.servo)
+        if bank is None:
+            holding_torque = close_grasp(self.world, rng, self.grasp_params, self.servo).holding_torque_nm
+        else:
+            grasp = bank.draw(self.world, self.servo, rng)
+            self.servo.attach(self.world)
+            self.world.set_state(grasp.state)
+            holding_torque = grasp.holding_torque_nm
         if self.controller_name == "effort":
             self.effort.attach(self.world)
-            holding_torque = self.world.data.actuator_force[self.world.finger_actuator_id]
             self.effort.capture_reference(self.world, self.force_source.measure(self.world), holding_torque)
+        self.released_at_s = None
+        self.last_estimate = None
         self.person = Person(self.world, events)
         self.person.reset()
         self.t0 = self.world.data.time
         self.settled_object_pos_B = self.world.object_pos_B()
         self.stats = HoldStats()
+        self.sample = SampleTruth()
         self.record = record
+
+    def release(self) -> None:
+        """Let go: the fingers open with a fixed command, the torque that would pull each fingertip
+        ``OPEN_FORCE_N`` back along its holding force, held until the episode ends."""
+        world = self.world
+        estimate = self.force_source.measure(world) if self.last_estimate is None else self.last_estimate
+        hold = self.effort.f_hold_B if self.controller_name == "effort" else estimate.forces_B
+        norms = np.linalg.norm(hold, axis=1, keepdims=True)
+        away_B = -OPEN_FORCE_N * hold / np.maximum(norms, 1e-9)
+        torque = world.joint_torques_for_forces(away_B, estimate.points_W)
+        set_torque_mode(world)
+        limit = world.finger_effort_limit_nm
+        world.data.ctrl[world.finger_actuator_id] = np.clip(torque, -limit, limit)
+        self.released_at_s = self.time_s
 
     def step(self) -> None:
         """One sensor sample: person, force source, controller, then the physics substeps."""
         world = self.world
         self.person.apply(self.time_s)
-        self.controller.update(world, self.force_source.measure(world))
+        self.last_estimate = self.force_source.measure(world)
+        if self.released_at_s is None:
+            self.controller.update(world, self.last_estimate)
         world.step(self.nstep)
         self._bookkeep()
 
     def _bookkeep(self) -> None:
-        world, stats = self.world, self.stats
+        world, stats, sample = self.world, self.stats, self.sample
         true_W = world.contact_forces_W()
-        peak = math.sqrt(float((true_W * true_W).sum(axis=1).max()))
+        sample.peak_force_N = peak = math.sqrt(float((true_W * true_W).sum(axis=1).max()))
         if peak > stats.peak_force_N:
             stats.peak_force_N = peak
-        offset = world.object_pos_B() - self.settled_object_pos_B
-        displacement = math.sqrt(float(offset @ offset))
+        sample.offset_B = offset = world.object_pos_B() - self.settled_object_pos_B
+        sample.displacement_m = displacement = math.sqrt(float(offset @ offset))
         if displacement > stats.max_displacement_m:
             stats.max_displacement_m = displacement
-        if np.count_nonzero(world.touching()) < 2:
+        sample.touching = touching = int(np.count_nonzero(world.touching()))
+        if touching < 2:
             stats.lost_contact_samples += 1
         if self.record:
             stats.forces_B.append(true_W @ world.palm_rot_W)

@@ -1,0 +1,320 @@
+"""``handover_gym/ShadowHandover-v0``: when should the robot hand let go?"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+
+from handover_gym.biotac import BioTacParams
+from handover_gym.grasp import GraspBank
+from handover_gym.objects import ObjectSpec
+from handover_gym.observations import DEFAULT_WINDOW, ObservationBuilder, observation_shape
+from handover_gym.outcome import FORCE_LIMIT_N, OutcomeTracker
+from handover_gym.scenarios import PATIENCE_S, SamplerRanges, Scenario, sample
+from handover_gym.sensing import FORCE_SOURCES, BioTacForceSource, OracleForceSource
+from handover_gym.session import GraspSession
+from handover_gym.world import PhysicsInstability
+
+CONTROLLERS = ("effort", "position")
+_PLAIN_ACTION_TYPES = (int, np.int64, np.int32)
+RESET_OPTION_KEYS = ("scenario",)
+DEFAULT_CAMERA = {"distance": 0.42, "azimuth": 145.0, "elevation": -20.0, "lookat": np.array([0.03, -0.08, 0.43])}
+
+
+@dataclass(frozen=True)
+class RewardSpec:
+    """Terminal rewards, one per outcome status, and the cost of a slow handover (per second)."""
+
+    handover: float = 1.0
+    latency_cost_per_s: float = 0.5
+    held: float = 1.0
+    false_release: float = -1.0
+    drop: float = -1.0
+    missed_handover: float = -1.0
+    over_force: float = -1.0
+
+
+def _spec_from(kind, value, name: str):
+    """A dataclass spec from an instance, a dict of its fields (unknown keys rejected) or None."""
+    if value is None:
+        return kind()
+    if isinstance(value, kind):
+        return value
+    if isinstance(value, dict):
+        allowed = [f.name for f in fields(kind)]
+        unknown = sorted(set(value) - set(allowed))
+        if unknown:
+            raise ValueError(f"{name}: unknown key(s) {unknown}; allowed keys are {allowed}")
+        return kind(**value)
+    raise ValueError(f"{name} must be a {kind.__name__}, a dict of its fields or None, got {type(value).__name__}")
+
+
+class ShadowHandoverEnv(gym.Env):
+    """A Shadow hand holds an object in a tripod grasp of three BioTac fingertips while a person
+    perturbs it; the policy decides at every BioTac sample whether to let go.
+
+    Under the policy runs the inner loop of Gómez Eguíluz et al. (IROS 2017): the BioTac contact
+    force estimate (Eq. 1-2) fed back into the effort controller that keeps the grasp (Sec. II-A).
+    A person pushes, lifts, presses or twists the object (not holding it) or grasps it and pulls it
+    out of the palm.  Releasing during a pull hands the object over; releasing at any other time
+    lets it fall.
+
+    ## Action Space
+
+    ``Discrete(2)``: 0 keep holding, 1 release.  After a release the fingers open with a fixed
+    command, the episode runs on until its outcome is decided, and further actions are ignored.
+
+    ## Observation Space
+
+    ``Box(-inf, inf, float32)``, from the force source only (the ground truth is in ``info``):
+
+    | ``observation`` | shape | content |
+    | --- | --- | --- |
+    | ``features`` (default) | (31,) | ᴱf, ᴮf per finger, load force ᴮf_L, Δᴮf_L, Δᴱf (``observations``) |
+    | ``forces`` | (window, 18) | ᴮf and ᴱf of the last ``window`` samples |
+    | ``raw`` | (window, 3, 20) | tared PDC and 19 electrodes per finger (``biotac`` only) |
+
+    Forces are divided by 5 N, raw counts by 1000.
+
+    ## Rewards
+
+    Zero at every step but the last, whose reward is the outcome's (``RewardSpec``): ``handover``
+    +1 minus 0.5 per second of latency (release time − pull onset), ``held`` +1, and −1 for
+    ``false_release``, ``drop``, ``missed_handover`` and ``over_force``.  The reward thus ranks
+    policies as the benchmark's metrics do.
+
+    ## Starting State
+
+    A settled tripod grasp of the scenario's object (drawn from a bank of grasps closed once per
+    process, each with randomised placement, posture and closing forces), the BioTacs tared, the
+    effort controller's references captured.  Without ``options["scenario"]`` the scenario is
+    drawn from ``scenarios.sample`` with the env's generator.
+
+    ## Episode End
+
+    ``terminated`` when the outcome is decided: ``info["outcome"]`` holds its status (``handover``,
+    ``held``, ``false_release``, ``drop``, ``missed_handover``, ``over_force``) and its figures
+    (release time, pull onset, latency, peak fingertip force, whether the object fell).
+    ``truncated`` only when the physics became unstable, with ``info["truncation_reason"]``.
+
+    ## Arguments
+
+    | kwarg | default | meaning |
+    | --- | --- | --- |
+    | ``object`` | None | an ``ObjectSpec`` (or dict) used by every sampled scenario |
+    | ``observation`` | "features" | ``features``, ``forces`` or ``raw`` |
+    | ``window`` | 5 | samples in the observation window (0.05 s, the paper's Δt) |
+    | ``controller`` | "effort" | ``effort`` (the paper's) or ``position`` (its comparator) |
+    | ``force_source`` | "biotac" | ``biotac`` or ``oracle`` (true contact forces) |
+    | ``noise_scale`` | 1.0 | multiplies each scenario's sensor noise and drift |
+    | ``sampler`` | None | ``SamplerRanges`` (or dict) of the training distribution |
+    | ``reward`` | None | ``RewardSpec`` (or dict) |
+    | ``patience_s`` | 2.0 | how long a pull waits for the release before it is missed |
+    | ``force_limit_N`` | 10.0 | fingertip force beyond which the episode ends as ``over_force`` |
+    | ``grasp_bank_size`` | 4 | settled grasps kept per object (``prefill_grasp_bank`` builds them all) |
+    | ``render_mode`` | None | ``rgb_array``, ``depth_array`` or ``human`` (Gymnasium's MuJoCo renderer) |
+
+    ## Version History
+
+    * v0: first release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 25}
+
+    def __init__(self, object=None, observation: str = "features", window: int = DEFAULT_WINDOW,
+                 controller: str = "effort", force_source: str = "biotac", noise_scale: float = 1.0,
+                 sampler=None, reward=None, patience_s: float = PATIENCE_S, force_limit_N: float = FORCE_LIMIT_N,
+                 grasp_bank_size: int = 4, render_mode: str | None = None, width: int = 480, height: int = 480):
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+        if force_source not in FORCE_SOURCES:
+            raise ValueError(f"force_source must be one of {FORCE_SOURCES}, got {force_source!r}")
+        if observation == "raw" and force_source != "biotac":
+            raise ValueError("observation 'raw' needs force_source 'biotac' (the oracle has no electrodes)")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        for key, value, lo in (("noise_scale", noise_scale, 0.0), ("patience_s", patience_s, 0.0),
+                               ("force_limit_N", force_limit_N, 0.0)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= lo:
+                raise ValueError(f"{key} must be a number >= {lo}, got {value!r}")
+        self.object_spec = None if object is None else _spec_from(ObjectSpec, object, "object")
+        self.observation_mode, self.window = observation, window
+        self.controller_name, self.force_source_name = controller, force_source
+        self.noise_scale, self.patience_s, self.force_limit_N = float(noise_scale), float(patience_s), float(force_limit_N)
+        self.sampler = _spec_from(SamplerRanges, sampler, "sampler")
+        self.reward_spec = _spec_from(RewardSpec, reward, "reward")
+        self.observations = ObservationBuilder(observation, window)
+        self.observation_space = spaces.Box(-np.inf, np.inf, observation_shape(observation, window), np.float32)
+        self.action_space = spaces.Discrete(2)
+        self.render_mode, self.width, self.height = render_mode, width, height
+        self._bank = GraspBank(grasp_bank_size)
+        self._sessions: dict[ObjectSpec, GraspSession] = {}
+        self._session: GraspSession | None = None
+        self._tracker: OutcomeTracker | None = None
+        self._scenario: Scenario | None = None
+        self._renderer = None
+        self._renderer_model = None
+        self._finished = False
+
+    # -- episode ------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._scenario = self._scenario_from(options)
+        session = self._session_for(self._scenario.object)
+        session.force_source = self._force_source_for(self._scenario)
+        session.reset(self.np_random, self._scenario.events, bank=self._bank)
+        self._session = session
+        self._tracker = OutcomeTracker(self._scenario.pull, self._scenario.duration, self.patience_s,
+                                       self.force_limit_N)
+        self._finished = False
+        estimate = session.force_source.measure(session.world)
+        self.observations.reset(*self._sample(estimate))
+        info = self._info()
+        info["scenario"] = self._scenario.to_dict()
+        return self.observations.observation(), info
+
+    def step(self, action):
+        if self._session is None:
+            raise ResetNeeded("call reset() before step()")
+        if self._finished:
+            raise ResetNeeded("the episode has ended (terminated or truncated): call reset() before step()")
+        release = self._validate_action(action)
+        session, tracker = self._session, self._tracker
+        if release and session.released_at_s is None:
+            session.release()
+            tracker.on_release(session.time_s)
+        try:
+            session.step()
+        except PhysicsInstability as err:
+            self._finished = True
+            info = self._info()
+            info["truncation_reason"] = err.reason
+            return self.observations.observation(), 0.0, False, True, info
+        truth = session.sample
+        tracker.update(session.time_s, truth.peak_force_N, -float(truth.offset_B[2]), truth.displacement_m,
+                       truth.touching)
+        self.observations.push(*self._sample(session.last_estimate))
+        info = self._info()
+        terminated = tracker.status is not None
+        reward = 0.0
+        if terminated:
+            self._finished = True
+            outcome = tracker.outcome()
+            info["outcome"] = outcome.to_dict()
+            reward = self._reward(outcome.status, outcome.latency_s)
+        if self.render_mode == "human":
+            self.render()
+        return self.observations.observation(), reward, terminated, False, info
+
+    def prefill_grasp_bank(self) -> int:
+        """Close the bank's grasps of every object the sampler can draw (or of ``object``), so
+        that no later reset pays for it (about 35 ms per grasp; 54 objects x 4 grasps by default).
+        Returns the number of objects."""
+        if self.object_spec is not None:
+            objects = [self.object_spec]
+        else:
+            r = self.sampler
+            objects = [ObjectSpec(shape, size, mass, friction) for shape in r.shapes for size in r.sizes_m
+                       for mass in r.masses_kg for friction in r.frictions]
+        for obj in objects:
+            session = self._session_for(obj)
+            self._bank.draw(session.world, session.servo, np.random.default_rng(0))
+        return len(objects)
+
+    # -- rendering ----------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' to gym.make")
+            return None
+        if self._session is None:
+            raise ResetNeeded("call reset() before render()")
+        world = self._session.world
+        if self._renderer is None or self._renderer_model is not world.model:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            if self._renderer is not None:
+                self._renderer.close()
+            self._renderer = MujocoRenderer(world.model, world.data, default_cam_config=DEFAULT_CAMERA,
+                                            width=self.width, height=self.height)
+            self._renderer_model = world.model
+        return self._renderer.render(self.render_mode)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _validate_action(self, action) -> bool:
+        if type(action) in _PLAIN_ACTION_TYPES and (action == 0 or action == 1):  # the common case, quickly
+            return bool(action)
+        value = np.asarray(action)
+        if value.shape != () or not (np.issubdtype(value.dtype, np.integer) or value.dtype == np.bool_):
+            raise ValueError(f"action must be an integer scalar in {{0, 1}} (0 hold, 1 release), got {action!r}")
+        if int(value) not in (0, 1):
+            raise ValueError(f"action must be 0 (hold) or 1 (release), got {int(value)}")
+        return bool(value)
+
+    def _scenario_from(self, options: dict | None) -> Scenario:
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(RESET_OPTION_KEYS))
+        if unknown:
+            raise ValueError(f"options: unknown key(s) {unknown}; allowed keys are {list(RESET_OPTION_KEYS)}")
+        scenario = options.get("scenario")
+        if isinstance(scenario, Scenario):
+            return scenario
+        if isinstance(scenario, dict):
+            return Scenario.from_dict(scenario)
+        if scenario is not None:
+            raise ValueError(f"options['scenario'] must be a Scenario or a dict, got {type(scenario).__name__}")
+        drawn = sample(self.np_random, self.sampler)
+        if self.object_spec is not None:
+            drawn = Scenario(self.object_spec, drawn.events, drawn.sensor, drawn.duration)
+        return drawn
+
+    def _session_for(self, obj: ObjectSpec) -> GraspSession:
+        if obj not in self._sessions:
+            self._sessions[obj] = GraspSession(obj, controller=self.controller_name, force_source="oracle")
+        return self._sessions[obj]
+
+    def _force_source_for(self, scenario: Scenario):
+        if self.force_source_name == "oracle":
+            return OracleForceSource()
+        params = BioTacParams(noise_scale=scenario.sensor.noise_scale * self.noise_scale,
+                              drift_scale=scenario.sensor.drift_scale * self.noise_scale)
+        return BioTacForceSource(params)
+
+    def _sample(self, estimate) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(ᴮf (3, 3), ᴱf (3, 3), raw (3, 20) or None) of a force-source estimate."""
+        world = self._session.world
+        rot_E = world.data.site_xmat[world._biotac_site_ids].reshape(3, 3, 3)
+        forces_W = estimate.forces_B @ world.palm_rot_W.T
+        forces_E = (forces_W[:, None, :] @ rot_E)[:, 0, :]
+        raw = None
+        source = self._session.force_source
+        if self.observation_mode == "raw":
+            pdc_delta, electrode_delta = source.sensors.tared(source.last_reading)
+            raw = np.concatenate([pdc_delta[:, None], electrode_delta], axis=1)
+        return estimate.forces_B, forces_E, raw
+
+    def _info(self) -> dict:
+        session = self._session
+        t = session.time_s
+        return {
+            "time_s": t,
+            "active_events": [e.type for e in session.person.active_events(t)],
+            "pull_in_progress": self._tracker.pull_in_progress(t),
+            "released": session.released_at_s is not None,
+        }
+
+    def _reward(self, status: str, latency_s: float | None) -> float:
+        spec = self.reward_spec
+        if status == "handover":
+            return spec.handover - spec.latency_cost_per_s * latency_s
+        return float(asdict(spec)[status])

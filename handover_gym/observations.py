@@ -1,0 +1,102 @@
+"""What a release policy sees: the paper's signals, from the force source only (never the truth).
+
+Three modes, all float32, forces scaled by ``FORCE_SCALE_N`` (so a grasp force of 1-3 N reads
+0.2-0.6) and raw counts by ``COUNT_SCALE``:
+
+- ``features`` (31,): per finger ᴱf (9: the finger's force on the object in its BioTac frame E),
+  ᴮf (9: the same in the palm frame B), the load force ᴮf_L = Σ_j ᴮf_j (3), the paper's event
+  statistic Δᴮf_L = |E[ᴮW²] − E[ᴮW¹]| over the window's newer and older halves (1; Algorithm 1,
+  line 5) and the paper's pull features Δᴱf_j = ᴱf̄_j − E[ᴱW_j] (9: the settled grasp's reading
+  minus the window mean; Algorithm 1, line 7).
+- ``forces`` (window, 18): ᴮf and ᴱf of the last ``window`` samples, oldest first.
+- ``raw`` (window, 3, 20): tared PDC and 19 electrode changes per finger (counts / 1000) of the last
+  ``window`` samples; needs the ``biotac`` force source.
+
+The default window is 5 samples: the paper's Δt = 0.05 s (Sec. II-C-1) at the BioTac's 100 Hz.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+OBSERVATION_MODES = ("features", "forces", "raw")
+FORCE_SCALE_N = 5.0
+COUNT_SCALE = 1000.0
+FEATURES_DIM = 31
+DEFAULT_WINDOW = 5  # paper Sec. II-C-1: Δt = 0.05 s, at 100 Hz
+
+
+def observation_shape(mode: str, window: int) -> tuple[int, ...]:
+    if mode == "features":
+        return (FEATURES_DIM,)
+    if mode == "forces":
+        return (window, 18)
+    if mode == "raw":
+        return (window, 3, 20)
+    raise ValueError(f"observation must be one of {OBSERVATION_MODES}, got {mode!r}")
+
+
+@numba.njit(cache=True)
+def _features_kernel(forces_window, reference_E, scale, out):
+    """The ``features`` vector (see the module docstring) of a window (w, 18) into ``out`` (31,)."""
+    w = forces_window.shape[0]
+    half = w // 2
+    for k in range(9):  # latest ᴱf, then latest ᴮf
+        out[k] = forces_window[w - 1, 9 + k] / scale
+        out[9 + k] = forces_window[w - 1, k] / scale
+    change_sq = 0.0
+    for axis in range(3):
+        newer = older = 0.0
+        for t in range(w):
+            load = forces_window[t, axis] + forces_window[t, 3 + axis] + forces_window[t, 6 + axis]
+            if t == w - 1:
+                out[18 + axis] = load / scale
+            if t >= w - half:
+                newer += load
+            if t < half:
+                older += load
+        change_sq += (newer / half - older / half) ** 2
+    out[21] = np.sqrt(change_sq) / scale
+    for k in range(9):
+        total = 0.0
+        for t in range(w):
+            total += forces_window[t, 9 + k]
+        out[22 + k] = (reference_E[k] - total / w) / scale
+
+
+class ObservationBuilder:
+    """Keeps the window of force samples and turns it into the chosen observation."""
+
+    def __init__(self, mode: str, window: int):
+        observation_shape(mode, window)
+        if not isinstance(window, (int, np.integer)) or window < 2:
+            raise ValueError(f"window must be an integer >= 2 samples, got {window!r}")
+        self.mode, self.window = mode, int(window)
+        self.forces_window = np.zeros((self.window, 18))  # per sample: ᴮf (9), ᴱf (9)
+        self.raw_window = np.zeros((self.window, 3, 20))
+        self.reference_E = np.zeros((3, 3))  # ᴱf̄: the settled grasp's reading
+
+    def reset(self, forces_B: np.ndarray, forces_E: np.ndarray, raw: np.ndarray | None) -> None:
+        """Fill the window with the settled grasp's sample, which is also the reference ᴱf̄."""
+        self.reference_E = forces_E.copy()
+        self.forces_window[:] = np.concatenate([forces_B.ravel(), forces_E.ravel()])
+        if raw is not None:
+            self.raw_window[:] = raw
+
+    def push(self, forces_B: np.ndarray, forces_E: np.ndarray, raw: np.ndarray | None) -> None:
+        self.forces_window[:-1] = self.forces_window[1:]
+        self.forces_window[-1, :9] = forces_B.ravel()
+        self.forces_window[-1, 9:] = forces_E.ravel()
+        if raw is not None:
+            self.raw_window[:-1] = self.raw_window[1:]
+            self.raw_window[-1] = raw
+
+    def observation(self) -> np.ndarray:
+        if self.mode == "forces":
+            return (self.forces_window / FORCE_SCALE_N).astype(np.float32)
+        if self.mode == "raw":
+            return (self.raw_window / COUNT_SCALE).astype(np.float32)
+        features = np.empty(FEATURES_DIM, dtype=np.float32)
+        _features_kernel(self.forces_window, self.reference_E.ravel(), FORCE_SCALE_N, features)
+        return features

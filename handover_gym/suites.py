@@ -1,0 +1,81 @@
+"""The benchmark's fixed scenario suites, written by one command from fixed seeds.
+
+=================  =====  ==========================================================================
+suite              size   what
+=================  =====  ==========================================================================
+paper              20     the paper's protocol (``scenarios.paper_protocol``, seed 0)
+validation         200    the training distribution (seed 1001); the only suite tuning may look at
+test               1000   the training distribution (seed 2002)
+holdout-objects    200    the training distribution on the held-out sphere and bar (seed 3003)
+noise-stress       200    the training distribution with 5x sensor noise and drift (seed 4004)
+=================  =====  ==========================================================================
+
+``handover make-suites --out eval/suites`` regenerates them bit for bit; the files ship in the
+``eval`` package.  A suite file is ``{"name", "seed", "description", "scenarios": [...]}``;
+``load_suite`` also accepts a plain JSON list of scenarios.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+import json
+from pathlib import Path
+
+import numpy as np
+
+from handover_gym.objects import HOLDOUT_SHAPES
+from handover_gym.scenarios import SamplerRanges, Scenario, SensorSpec, paper_protocol, sample
+
+SUITES = {
+    "paper": (0, 20, "the paper's protocol, Sec. III-B"),
+    "validation": (1001, 200, "training distribution; the only suite tuning may look at"),
+    "test": (2002, 1000, "training distribution"),
+    "holdout-objects": (3003, 200, "training distribution on the held-out shapes (sphere, bar)"),
+    "noise-stress": (4004, 200, "training distribution with 5x BioTac noise and drift"),
+}
+NOISE_STRESS_SCALE = 5.0
+
+
+def build_suite(name: str) -> list[Scenario]:
+    if name not in SUITES:
+        raise ValueError(f"suite must be one of {list(SUITES)}, got {name!r}")
+    seed, size, _ = SUITES[name]
+    if name == "paper":
+        return paper_protocol(seed)
+    rng = np.random.default_rng(seed)
+    ranges = SamplerRanges(shapes=HOLDOUT_SHAPES) if name == "holdout-objects" else SamplerRanges()
+    scenarios = [sample(rng, ranges) for _ in range(size)]
+    if name == "noise-stress":
+        stressed = SensorSpec(noise_scale=NOISE_STRESS_SCALE, drift_scale=NOISE_STRESS_SCALE)
+        scenarios = [dataclasses.replace(s, sensor=stressed) for s in scenarios]
+    return scenarios
+
+
+def write_suites(out_dir: Path) -> dict:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    sizes = {}
+    for name, (seed, _, description) in SUITES.items():
+        scenarios = build_suite(name)
+        payload = {"name": name, "seed": seed, "description": description,
+                   "scenarios": [s.to_dict() for s in scenarios]}
+        (out_dir / f"{name}.json").write_text(json.dumps(payload, indent=1) + "\n")
+        sizes[name] = len(scenarios)
+    return sizes
+
+
+def load_suite(name_or_path: str | Path) -> list[Scenario]:
+    """A shipped suite by name, or any JSON file of scenarios (a list, or an object with
+    ``scenarios``); every scenario is validated."""
+    path = Path(name_or_path)
+    if str(name_or_path) in SUITES:
+        text = (importlib.resources.files("eval") / "suites" / f"{name_or_path}.json").read_text()
+    elif path.suffix == ".json" and path.exists():
+        text = path.read_text()
+    else:
+        raise ValueError(f"suite must be one of {list(SUITES)} or a path to a .json file, got {name_or_path!r}")
+    data = json.loads(text)
+    items = data["scenarios"] if isinstance(data, dict) else data
+    if not isinstance(items, list):
+        raise ValueError("a suite file holds a list of scenarios or an object with a 'scenarios' list")
+    return [Scenario.from_dict(item) for item in items]

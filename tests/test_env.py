@@ -1,0 +1,194 @@
+"""``handover_gym/ShadowHandover-v0``: the API, determinism, outcomes, rendering, bad input."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.error import ResetNeeded
+
+import handover_gym  # noqa: F401  (registers the environment)
+from handover_gym.objects import ObjectSpec
+from handover_gym.scenarios import PerturbationEvent, Scenario, paper_protocol
+from handover_gym.world import PhysicsInstability
+
+ENV_ID = "handover_gym/ShadowHandover-v0"
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = gym.make(ENV_ID)
+    yield env
+    env.close()
+
+
+def run(env, scenario, release_at_s=None, seed=0):
+    """Play ``scenario``; release at ``release_at_s``; return (observations, rewards, last info)."""
+    obs, info = env.reset(seed=seed, options={"scenario": scenario})
+    observations, rewards = [obs], []
+    while True:
+        action = int(release_at_s is not None and info["time_s"] >= release_at_s)
+        obs, reward, terminated, truncated, info = env.step(action)
+        observations.append(obs)
+        rewards.append(reward)
+        if terminated or truncated:
+            return np.array(observations), rewards, info
+
+
+def quiet(duration=2.0, **obj):
+    return Scenario(ObjectSpec(**obj), (), duration=duration)
+
+
+def with_pull(pull_start=1.0, duration=3.5):
+    return Scenario(ObjectSpec("cube"), (PerturbationEvent("pull", pull_start, 1.0, 4.0),), duration=duration)
+
+
+def test_gymnasium_env_checker_passes():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(ENV_ID).unwrapped
+    check_env(env, skip_render_check=True)
+
+
+def test_stable_baselines3_env_checker_passes():
+    from stable_baselines3.common.env_checker import check_env
+
+    check_env(gym.make(ENV_ID).unwrapped, warn=True)
+
+
+@pytest.mark.parametrize("mode, shape", [("features", (31,)), ("forces", (5, 18)), ("raw", (5, 3, 20))])
+def test_observation_modes(mode, shape):
+    env = gym.make(ENV_ID, observation=mode)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == shape and obs.dtype == np.float32
+    assert env.observation_space.contains(obs)
+    obs, *_ = env.step(0)
+    assert np.isfinite(obs).all() and np.abs(obs).max() > 0
+
+
+def test_ground_truth_is_in_info_not_in_the_observation(env):
+    scenario = Scenario(ObjectSpec("cube"), (PerturbationEvent("push", 0.1, 0.5, 2.0),), duration=1.0)
+    env.reset(seed=0, options={"scenario": scenario})
+    for _ in range(30):
+        _, _, _, _, info = env.step(0)
+    assert info["active_events"] == ["push"]
+    assert info["pull_in_progress"] is False
+
+
+def test_each_outcome_status_on_purpose(env):
+    _, rewards, info = run(env, with_pull(), release_at_s=1.3)
+    assert info["outcome"]["status"] == "handover"
+    assert info["outcome"]["latency_s"] == pytest.approx(0.3, abs=0.011)
+    assert rewards[-1] == pytest.approx(1.0 - 0.5 * info["outcome"]["latency_s"])
+    assert not info["outcome"]["object_fell"]
+
+    _, rewards, info = run(env, quiet(), release_at_s=0.5)
+    assert info["outcome"]["status"] == "false_release"
+    assert info["outcome"]["object_fell"]  # nobody held it: it fell
+    assert rewards[-1] == -1.0
+
+    slippery = Scenario(ObjectSpec("cube", friction=0.5), (PerturbationEvent("down", 0.3, 1.0, 10.0),), duration=3.0)
+    _, rewards, info = run(env, slippery)
+    assert info["outcome"]["status"] == "drop"
+    assert info["outcome"]["release_time_s"] is None and rewards[-1] == -1.0
+
+    _, rewards, info = run(env, with_pull(duration=3.5))
+    assert info["outcome"]["status"] == "missed_handover"
+    assert info["outcome"]["time_s"] == pytest.approx(1.0 + 2.0, abs=0.011)  # pull onset + patience
+
+    _, rewards, info = run(env, quiet(duration=2.0))
+    assert info["outcome"]["status"] == "held"
+    assert info["outcome"]["time_s"] == pytest.approx(2.0) and rewards[-1] == 1.0
+    assert all(r == 0.0 for r in rewards[:-1])
+
+
+def test_over_force_ends_the_episode():
+    env = gym.make(ENV_ID, force_limit_N=2.5)
+    _, _, info = run(env, with_pull())
+    assert info["outcome"]["status"] == "over_force"
+    assert info["outcome"]["peak_force_N"] > 2.5
+
+
+def test_same_seed_same_episode_bit_for_bit_also_after_a_long_episode(env):
+    scenario = paper_protocol()[2]
+    first, _, _ = run(env, scenario, seed=7)
+    run(env, paper_protocol()[11], release_at_s=1.0, seed=3)  # something else in between
+    second, _, _ = run(env, scenario, seed=7)
+    np.testing.assert_array_equal(first, second)
+    other, _, _ = run(env, scenario, seed=8)
+    assert other.shape != first.shape or not np.array_equal(other, first)
+
+
+def test_sampled_scenarios_repeat_per_seed(env):
+    obs_a, info_a = env.reset(seed=11)
+    obs_b, info_b = env.reset(seed=11)
+    assert info_a["scenario"] == info_b["scenario"]
+    np.testing.assert_array_equal(obs_a, obs_b)
+
+
+def test_rendered_frame_is_not_blank():
+    env = gym.make(ENV_ID, render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    env.close()
+    assert frame.shape == (120, 160, 3)
+    assert frame.std() > 10  # an image with content, not a uniform colour
+
+
+@pytest.mark.parametrize("action", [2, -1, 1.0, 0.5, np.array([0, 1]), np.array([1]), "1", None])
+def test_invalid_action_is_rejected(env, action):
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)
+
+
+def test_stepping_a_finished_episode_needs_a_reset(env):
+    run(env, quiet(duration=0.5))
+    with pytest.raises(ResetNeeded):
+        env.step(0)
+    env.reset(seed=0)
+    env.step(0)
+
+
+@pytest.mark.parametrize("scenario, key", [
+    ({"object": {"shape": "cube"}, "events": [], "colour": "red"}, "colour"),
+    ({"object": {"shape": "donut"}, "events": []}, "object.shape"),
+    ({"object": {"shape": "cube", "size": 1.0}, "events": []}, "object.size"),
+    ({"object": {"shape": "cube"}, "events": [{"type": "pull", "start": 1, "duration": 1, "magnitude": 99}]},
+     r"events\[0\].magnitude"),
+    ({"object": {"shape": "cube"}, "events": [{"type": "push", "start": 1, "duration": 1, "magnitude": 1,
+                                               "speed": 3}]}, "speed"),
+    ({"object": {"shape": "cube"}, "events": [], "duration": -1}, "duration"),
+])
+def test_bad_scenario_is_rejected_naming_the_key(env, scenario, key):
+    with pytest.raises(ValueError, match=key):
+        env.reset(seed=0, options={"scenario": scenario})
+
+
+@pytest.mark.parametrize("kwargs, key", [({"observation": "pixels"}, "observation"), ({"controller": "pid"}, "controller"),
+                                         ({"force_source": "camera"}, "force_source"), ({"window": 1}, "window"),
+                                         ({"reward": {"bonus": 1}}, "bonus"), ({"noise_scale": -1}, "noise_scale"),
+                                         ({"observation": "raw", "force_source": "oracle"}, "raw")])
+def test_bad_kwargs_are_rejected_naming_the_key(kwargs, key):
+    with pytest.raises(ValueError, match=key):
+        gym.make(ENV_ID, **kwargs)
+
+
+def test_bad_reset_option_is_rejected(env):
+    with pytest.raises(ValueError, match="unknown key"):
+        env.reset(seed=0, options={"scenery": {}})
+
+
+def test_unstable_physics_truncates_with_the_reason(env):
+    env.reset(seed=0, options={"scenario": quiet()})
+    world = env.unwrapped._session.world
+    world.data.qvel[world.object_dof_adr] = np.nan
+    _, reward, terminated, truncated, info = env.step(0)
+    assert truncated and not terminated and reward == 0.0
+    assert "BADQVEL" in info["truncation_reason"] or "non-finite" in info["truncation_reason"]
+    assert issubclass(PhysicsInstability, RuntimeError)
+
+
+@pytest.mark.parametrize("controller, force_source", [("position", "biotac"), ("effort", "oracle")])
+def test_other_controllers_and_force_sources_run(controller, force_source):
+    env = gym.make(ENV_ID, controller=controller, force_source=force_source)
+    _, _, info = run(env, with_pull(), release_at_s=1.3)
+    assert info["outcome"]["status"] == "handover"
