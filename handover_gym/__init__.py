@@ -4,7 +4,14 @@ A simulated Shadow Dexterous Hand with BioTac fingertips (MuJoCo) holds an objec
 effort controller of Gómez Eguíluz et al., IROS 2017, while a person perturbs or pulls it.
 """
 
+import os
+
 __version__ = "0.1.0"
+
+# Headless machines (no X display) render through EGL unless the user chose a backend; MuJoCo reads
+# MUJOCO_GL when its first GL context is made.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
 
 from gymnasium.envs.registration import register
 

@@ -241,7 +241,13 @@ class ShadowHandoverEnv(gym.Env):
             self._renderer = MujocoRenderer(world.model, world.data, default_cam_config=DEFAULT_CAMERA,
                                             width=self.width, height=self.height)
             self._renderer_model = world.model
-        return self._renderer.render(self.render_mode)
+        try:
+            return self._renderer.render(self.render_mode)
+        except Exception as err:  # no GL context: say which backends to try
+            raise RuntimeError(
+                f"rendering failed ({err}); on a machine without a display set MUJOCO_GL=egl, or "
+                "MUJOCO_GL=osmesa where EGL is missing (apt-get install libosmesa6), before importing mujoco"
+            ) from err
 
     def close(self):
         if self._renderer is not None:

@@ -192,3 +192,22 @@ def test_other_controllers_and_force_sources_run(controller, force_source):
     env = gym.make(ENV_ID, controller=controller, force_source=force_source)
     _, _, info = run(env, with_pull(), release_at_s=1.3)
     assert info["outcome"]["status"] == "handover"
+
+
+def test_video_command_writes_a_clip(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    import imageio.v2 as imageio
+
+    scenario = tmp_path / "quiet.json"
+    scenario.write_text(json.dumps(quiet(duration=0.6).to_dict()))
+    out = subprocess.run([sys.executable, "-m", "handover_gym.cli", "video", "--scenario", str(scenario),
+                          "--out", str(tmp_path / "clip.mp4")], capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout)["outcome"]["status"] == "held"
+    reader = imageio.get_reader(str(tmp_path / "clip.mp4"))
+    frames = [frame for _, frame in zip(range(1000), reader)]
+    reader.close()
+    assert 10 <= len(frames) < 1000 and frames[0].shape == (480, 640, 3)
+    assert frames[0].std() > 10
