@@ -96,9 +96,34 @@ def run_bench(seed: int = 0) -> dict:
     }
 
 
+def run_gmm_bench(repeats: int = 5000) -> dict:
+    """``gmm_decision_us``: one GMM–Bayes decision on an event sample (features, two mixtures,
+    Bayes update), from the shipped model's parameters; ``sklearn_score_us``: scikit-learn's
+    ``score_samples`` on one sample of the same mixtures, for scale."""
+    import timeit
+
+    from sklearn.mixture import GaussianMixture
+
+    from baselines.gmm_bayes import GmmBayesPolicy, load_model
+
+    model = load_model()
+    policy = GmmBayesPolicy(model)
+    observation = np.zeros(31, dtype=np.float32)
+    observation[21] = 1.0  # an event: Δᴮf_L far above Δf_th
+    observation[22:31] = np.random.default_rng(0).normal(size=9)
+    decision_s = min(timeit.repeat(lambda: policy.act(observation), number=repeats, repeat=3)) / repeats
+    gm = GaussianMixture(n_components=model.pull.n_components, covariance_type="full")
+    gm.weights_, gm.means_ = model.pull.weights, model.pull.means
+    gm.precisions_cholesky_ = model.pull.precisions_cholesky
+    gm.covariances_ = np.linalg.inv(np.einsum("kij,klj->kil", gm.precisions_cholesky_, gm.precisions_cholesky_))
+    x = np.zeros((1, 6))
+    sklearn_s = min(timeit.repeat(lambda: gm.score_samples(x), number=500, repeat=3)) / 500
+    return {"gmm_decision_us": 1e6 * decision_s, "sklearn_score_us": 1e6 * sklearn_s}
+
+
 def write_bench(out_dir: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = run_bench() | run_env_bench()
+    figures = run_bench() | run_env_bench() | run_gmm_bench()
     (out_dir / "bench.json").write_text(json.dumps(figures, indent=2) + "\n")
     return figures
 

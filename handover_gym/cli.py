@@ -3,6 +3,8 @@
     handover figure position-vs-effort --out DIR   Fig. 1 (PNG + position_vs_effort.json)
     handover bench --out DIR                       inner-loop cost against the raw physics
     handover sensor-report --out DIR               BioTac estimate against the true contact forces
+    handover eval --suite NAME --policy A,B --out DIR   policies over a suite (summary.json, .md)
+    handover collect / fit-gmm / tune              the GMM-Bayes model and the baselines' thresholds
     handover make-suites --out DIR                 the fixed scenario suites (eval/suites/*.json)
     handover video --scenario FILE.json --out clip.mp4   a clip of one episode
     handover paper --out DIR                       the main job: the paper experiment and its report
@@ -17,13 +19,42 @@ import json
 import sys
 from pathlib import Path
 
-FIGURES = ("position-vs-effort",)
+FIGURES = ("position-vs-effort", "rotation-forces", "rotation-then-pull")
 
 
 def _figure(args: argparse.Namespace) -> dict:
     from handover_gym.fig1 import write_fig1
+    from handover_gym.paper_figures import write_rotation_forces, write_rotation_then_pull
 
-    return write_fig1(args.out)
+    writers = {"position-vs-effort": write_fig1, "rotation-forces": write_rotation_forces,
+               "rotation-then-pull": write_rotation_then_pull}
+    return writers[args.name](args.out)
+
+
+def _eval(args: argparse.Namespace) -> dict:
+    from eval.harness import evaluate
+    from handover_gym.suites import load_suite
+
+    names = [n.strip() for n in args.policy.split(",") if n.strip()]
+    return evaluate(load_suite(args.suite), names, args.out, workers=args.workers, seed=args.seed)
+
+
+def _collect(args: argparse.Namespace) -> dict:
+    from baselines.training import collect
+
+    return collect(args.episodes, args.out, seed=args.seed)
+
+
+def _fit_gmm(args: argparse.Namespace) -> dict:
+    from baselines.training import fit
+
+    return fit(args.data, args.out)
+
+
+def _tune(args: argparse.Namespace) -> dict:
+    from baselines.tuning import tune
+
+    return tune(args.out, workers=args.workers)
 
 
 def _bench(args: argparse.Namespace) -> dict:
@@ -69,6 +100,28 @@ def build_parser() -> argparse.ArgumentParser:
     sensor = sub.add_parser("sensor-report", help="BioTac estimate (Eq. 1-2) against the true contact forces")
     sensor.add_argument("--out", type=Path, required=True, help="output directory")
     sensor.set_defaults(run=_sensor_report)
+    ev = sub.add_parser("eval", help="run release policies over a scenario suite")
+    ev.add_argument("--suite", required=True, help="a suite name (paper, validation, test, holdout-objects, "
+                    "noise-stress) or a JSON file of scenarios")
+    ev.add_argument("--policy", required=True, help="comma-separated policy names (never, threshold, "
+                    "load-share, gmm-bayes, gmm-ml; NAME@VALUE sets the threshold)")
+    ev.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
+    ev.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ev.add_argument("--seed", type=int, default=0, help="episode i uses seed + i (default 0)")
+    ev.set_defaults(run=_eval)
+    col = sub.add_parser("collect", help="labelled GMM training data from never-release rollouts")
+    col.add_argument("--episodes", type=int, required=True)
+    col.add_argument("--out", type=Path, required=True, help="the .npz file")
+    col.add_argument("--seed", type=int, default=100_000, help="first episode seed (default 100000)")
+    col.set_defaults(run=_collect)
+    fit = sub.add_parser("fit-gmm", help="fit the GMM-Bayes model (Δf_th, mixtures by BIC)")
+    fit.add_argument("--data", type=Path, required=True)
+    fit.add_argument("--out", type=Path, required=True, help="the model .npz")
+    fit.set_defaults(run=_fit_gmm)
+    tune = sub.add_parser("tune", help="choose the baselines' thresholds on the validation suite")
+    tune.add_argument("--out", type=Path, required=True, help="the harness's output directory")
+    tune.add_argument("--workers", type=int, default=2)
+    tune.set_defaults(run=_tune)
     suites = sub.add_parser("make-suites", help="write the fixed scenario suites from their seeds")
     suites.add_argument("--out", type=Path, default=Path("eval/suites"), help="output directory (default: eval/suites)")
     suites.set_defaults(run=_make_suites)

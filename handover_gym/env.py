@@ -299,7 +299,7 @@ class ShadowHandoverEnv(gym.Env):
     def _sample(self, estimate) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """(ᴮf (3, 3), ᴱf (3, 3), raw (3, 20) or None) of a force-source estimate."""
         world = self._session.world
-        rot_E = world.data.site_xmat[world._biotac_site_ids].reshape(3, 3, 3)
+        rot_E = world.data.site_xmat[world.biotac_site_ids].reshape(3, 3, 3)
         forces_W = estimate.forces_B @ world.palm_rot_W.T
         forces_E = (forces_W[:, None, :] @ rot_E)[:, 0, :]
         raw = None

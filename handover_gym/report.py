@@ -13,19 +13,56 @@ import json
 from pathlib import Path
 
 from handover_gym.fig1 import write_fig1
+from handover_gym.paper_figures import write_rotation_forces, write_rotation_then_pull
 from handover_gym.holding import HOLDING_FORCE_N, HOLDING_TORQUE_NM, run_holding_matrix
 from handover_gym.sensor_report import write_sensor_report
 
 
-def write_paper_report(out_dir: Path) -> dict:
+PAPER_POLICIES = ("gmm-bayes", "gmm-ml", "threshold", "load-share", "never")
+
+
+def write_paper_report(out_dir: Path, workers: int = 2) -> dict:
+    from baselines.gmm_bayes import load_model
+    from eval.harness import evaluate, summary_markdown
+    from handover_gym.suites import load_suite
+
     out_dir.mkdir(parents=True, exist_ok=True)
+    release = evaluate(load_suite("paper"), list(PAPER_POLICIES), out_dir / "eval-paper", workers=workers)
+    fig3 = write_rotation_forces(out_dir)
+    fig5 = write_rotation_then_pull(out_dir)
     fig1 = write_fig1(out_dir)
     holding = run_holding_matrix(seed=0)
     sensor = write_sensor_report(out_dir)
     (out_dir / "holding.json").write_text(json.dumps(holding, indent=2) + "\n")
     events = list(next(iter(holding.values())).keys())
+    model = load_model()
+    gmm = release["gmm-bayes"]
     lines = [
         "# handover_gym: the paper experiment",
+        "",
+        "## Sec. III-B: release on pulls only (the `paper` suite: 4 perturbation types x 5 trials, each then a pull)",
+        "",
+        f"GMM–Bayes (Algorithm 1): **{gmm['handover_rate']['count']} handovers out of {gmm['episodes']}**, "
+        f"{gmm['false_release_rate']['count']} false releases (the paper: 20 of 20, none).  Mixtures: "
+        f"K = {model.pull.n_components} (pull) and {model.other.n_components} (other), chosen by BIC (the paper: 4 "
+        f"and 5); Δf_th = {model.load_change_threshold_N:.3f} N; th = {model.posterior_threshold} "
+        f"(maximum-likelihood variant: {model.ml_threshold}), thresholds chosen on `validation`.",
+        "",
+        summary_markdown(release),
+        "",
+        "## Fig. 3: base-frame forces during a clockwise rotation",
+        "",
+        "![Fig. 3](rotation_forces.png)",
+        "",
+        "Largest deviation from the reference during the rotation, per finger (N): "
+        + ", ".join(f"{v:.2f}" for v in fig3["max_deviation_from_reference_N"]) + ".",
+        "",
+        "## Fig. 5: fingertip-frame forces, rotation then pull (GMM–Bayes)",
+        "",
+        "![Fig. 5](rotation_then_pull.png)",
+        "",
+        f"Outcome: {fig5['outcome']['status']}, release {fig5['outcome']['release_time_s']} s after a pull "
+        f"starting at {fig5['pull_onset_s']} s.",
         "",
         "## Fig. 1: position versus effort control",
         "",
@@ -65,5 +102,8 @@ def write_paper_report(out_dir: Path) -> dict:
                      f"{st['direction_error_p90_deg']:.1f} | {st['magnitude_error_median_rel']:+.2f} |")
     lines += ["", "![BioTac estimate vs truth](sensor_estimate_vs_truth.png)", ""]
     (out_dir / "report.md").write_text("\n".join(lines))
-    return {"fig1": fig1, "holding_worst_displacement_m": float(worst), "holding_all_held": bool(held),
-            "sensor": sensor["all_fingers"], "report": str(out_dir / "report.md")}
+    return {"paper_suite": {name: {"handovers": st["handover_rate"]["count"],
+                                   "false_releases": st["false_release_rate"]["count"], "episodes": st["episodes"]}
+                            for name, st in release.items()},
+            "fig1": fig1, "fig5": fig5["outcome"], "holding_worst_displacement_m": float(worst),
+            "holding_all_held": bool(held), "sensor": sensor["all_fingers"], "report": str(out_dir / "report.md")}

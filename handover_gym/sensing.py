@@ -137,7 +137,7 @@ class BioTacForceSource:
         """New per-episode sensor state from ``rng``, then the tare at rest (paper Sec. III)."""
         adr = np.array([f.contacts_adr for f in world.fingers])
         self._rows_idx = adr[:, None] + np.arange(CONTACTS_PER_SKIN * _CONTACT_ROW)
-        self._net_idx = world._netforce_force_idx
+        self._net_idx = world.netforce_force_idx
         self._site_ids = np.array([f.biotac_site_id for f in world.fingers])
         self.sensors.reset(rng)
         self.sensors.tare()

@@ -207,9 +207,9 @@ class World:
         # Gather indices into sensordata / site arrays, so each reading is one numpy operation.
         netforce_adr = np.array([f.netforce_adr for f in self.fingers])
         self._netforce_found_idx = netforce_adr
-        self._netforce_force_idx = netforce_adr[:, None] + np.arange(1, 4)
+        self.netforce_force_idx = netforce_adr[:, None] + np.arange(1, 4)
         self._netforce_pos_idx = netforce_adr[:, None] + np.arange(4, 7)
-        self._biotac_site_ids = np.array([f.biotac_site_id for f in self.fingers])
+        self.biotac_site_ids = np.array([f.biotac_site_id for f in self.fingers])
         self.reset_data()
 
     # -- construction helpers ----------------------------------------------------------------
@@ -295,7 +295,7 @@ class World:
 
     def contact_forces_W(self) -> np.ndarray:
         """(3, 3): the same forces in the world frame (N)."""
-        return self.data.sensordata[self._netforce_force_idx]
+        return self.data.sensordata[self.netforce_force_idx]
 
     def contact_points_W(self) -> np.ndarray:
         """(3, 3): force-weighted contact point on each skin (world, m); pad centre when untouched."""
@@ -307,7 +307,7 @@ class World:
 
     def pad_points_W(self) -> np.ndarray:
         """(3, 3): each finger's grasp point on the skin (``PAD_POINT_E``), world frame."""
-        ids = self._biotac_site_ids
+        ids = self.biotac_site_ids
         return self.data.site_xpos[ids] + self.data.site_xmat[ids].reshape(3, 3, 3) @ PAD_POINT_E
 
     def touching(self) -> np.ndarray:

@@ -1,0 +1,75 @@
+"""Data and fitting for the GMM–Bayes rule, as the paper builds them (Sec. II-C).
+
+``collect``: rollouts of the training distribution (``scenarios.sample``) with the effort controller
+running and a never-release policy; every sample's event statistic Δᴮf_L (N), its pull features ϑ
+and its label from the ground truth — 1 while a pull is in progress, 0 while another event is, 2 in
+quiet time.  ``fit``: Δf_th from the quiet samples ("chosen experimentally from data collected
+while perturbing the object with the effort controller running", Sec. II-C-1: here the 99.5th
+percentile of Δᴮf_L in quiet time, so that sensor noise alone triggers one sample in 200), then
+one Gaussian mixture per class on the samples above it, the number of components chosen by BIC
+over K = 1..8 (the paper chose by the likelihood's increase and found 4 for pull, 5 for other).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from baselines.gmm_bayes import DEVIATION_SLICE, LOAD_CHANGE_INDEX, GmmBayesModel, Mixture, pull_features
+from handover_gym.observations import FORCE_SCALE_N
+
+QUIET_PERCENTILE = 99.5
+MAX_COMPONENTS = 8
+LABEL_OTHER, LABEL_PULL, LABEL_QUIET = 0, 1, 2
+
+
+def collect(episodes: int, out_path: Path, seed: int = 0) -> dict:
+    from handover_gym.env import ShadowHandoverEnv
+
+    env = ShadowHandoverEnv()
+    load_change, theta, label = [], [], []
+    for i in range(episodes):
+        obs, info = env.reset(seed=seed + i)
+        while True:
+            obs, _, terminated, truncated, info = env.step(0)
+            if terminated or truncated:
+                break
+            load_change.append(float(obs[LOAD_CHANGE_INDEX]) * FORCE_SCALE_N)
+            theta.append(pull_features(obs[DEVIATION_SLICE].astype(float)))
+            label.append(LABEL_PULL if info["pull_in_progress"] else
+                         LABEL_OTHER if info["active_events"] else LABEL_QUIET)
+    np.savez(out_path, load_change_N=np.array(load_change), theta=np.array(theta), label=np.array(label),
+             episodes=episodes, seed=seed)
+    counts = np.bincount(label, minlength=3)
+    return {"samples": len(label), "other": int(counts[0]), "pull": int(counts[1]), "quiet": int(counts[2])}
+
+
+def _fit_mixture(x: np.ndarray, seed: int) -> tuple[Mixture, int, list[float]]:
+    from sklearn.mixture import GaussianMixture
+
+    fits, bics = [], []
+    for k in range(1, MAX_COMPONENTS + 1):
+        gm = GaussianMixture(n_components=k, covariance_type="full", n_init=2, random_state=seed).fit(x)
+        fits.append(gm)
+        bics.append(float(gm.bic(x)))
+    best = fits[int(np.argmin(bics))]
+    return Mixture(best.weights_, best.means_, best.precisions_cholesky_), best.n_components, bics
+
+
+def fit(data_path: Path, out_path: Path, seed: int = 0, posterior_threshold: float = 0.995,
+        ml_threshold: float = 0.97) -> dict:
+    """Fit the model.  The thresholds th default to the values ``handover tune`` chose on the
+    validation suite for the shipped model (0.995 recursive, 0.97 maximum likelihood); a refitted
+    model should be tuned again."""
+    with np.load(data_path) as data:
+        load_change, theta, label = data["load_change_N"], data["theta"], data["label"]
+    threshold_N = float(np.percentile(load_change[label == LABEL_QUIET], QUIET_PERCENTILE))
+    detected = load_change > threshold_N
+    pull_x, other_x = theta[detected & (label == LABEL_PULL)], theta[detected & (label != LABEL_PULL)]
+    pull, k_pull, bic_pull = _fit_mixture(pull_x, seed)
+    other, k_other, bic_other = _fit_mixture(other_x, seed)
+    GmmBayesModel(pull, other, threshold_N, posterior_threshold, ml_threshold).save(out_path)
+    return {"load_change_threshold_N": threshold_N, "pull_samples": int(len(pull_x)),
+            "other_samples": int(len(other_x)), "k_pull": k_pull, "k_other": k_other,
+            "bic_pull": bic_pull, "bic_other": bic_other}

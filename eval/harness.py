@@ -1,0 +1,314 @@
+"""The evaluation harness: release policies played on a fixed scenario suite, episode by episode.
+
+``evaluate`` plays every policy on every scenario of a suite and writes, in its output directory:
+
+=================  ==============================================================================
+file               content
+=================  ==============================================================================
+run.json           what the run is (suite size and checksum, policy names, seed, env kwargs);
+                   written first, checked on resume
+episodes.jsonl     one JSON record per finished episode (``run_episode``), appended and flushed
+                   as each episode ends, in the order they finish
+summary.json       per policy: outcome rates with Wilson 95 % intervals, latency, peak force
+summary.md         the same as a Markdown table, one row per policy
+=================  ==============================================================================
+
+Episode ``i`` of the suite is played with seed ``seed + i`` by every policy, so all policies face
+the same episodes (same grasp, same sensor noise).  An interrupted run is resumed by calling
+``evaluate`` again with the same arguments: finished episodes are read back, not replayed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import io
+import json
+import multiprocessing
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from scipy.stats import binomtest
+from tqdm import tqdm
+
+from handover_gym.env import ShadowHandoverEnv
+from handover_gym.outcome import STATUSES, Outcome
+from handover_gym.scenarios import Scenario
+
+TRUNCATED = "truncated"  # the status of an episode whose physics became unstable
+OUTCOME_FIGURES = tuple(f.name for f in dataclasses.fields(Outcome) if f.name != "status")
+RATE_STATUSES = STATUSES + (TRUNCATED,)  # every outcome status, and truncated
+PULL_ONLY_RATES = ("missed_handover_rate",)  # over the episodes with a pull, not all episodes
+CONFIDENCE_LEVEL = 0.95
+START_METHOD = "spawn"  # the env uses numba and MuJoCo: no fork of a process that may run threads
+
+RUN_FILE, EPISODES_FILE, SUMMARY_FILE, SUMMARY_MD_FILE = "run.json", "episodes.jsonl", "summary.json", "summary.md"
+
+
+def run_episode(env: ShadowHandoverEnv, policy, scenario: Scenario, seed: int, index: int | None = None) -> dict:
+    """Play one episode of ``scenario`` with ``policy`` and return its JSON-able record.
+
+    The env is reset with ``seed`` and the scenario, then ``policy.reset()`` is called, then
+    ``policy.act(observation)`` drives ``env.step`` until the episode is terminated or truncated.
+    The record holds ``index`` (the scenario's place in its suite, as given), ``policy`` (its
+    ``name``), ``seed``, ``scenario`` (its dict), ``has_pull``, ``status`` (the outcome's status,
+    or ``"truncated"`` when the physics became unstable), every outcome figure (``time_s``,
+    ``release_time_s``, ``pull_onset_s``, ``latency_s``, ``peak_force_N``, ``object_fell``,
+    ``pulled_out``; for a truncated episode only ``time_s`` is set, the others are None),
+    ``truncation_reason`` (None unless truncated), ``steps`` (env steps) and ``wall_s`` (seconds
+    of wall-clock time, reset included).
+    """
+    started_s = time.perf_counter()
+    observation, _ = env.reset(seed=seed, options={"scenario": scenario})
+    policy.reset()
+    steps = 0
+    while True:
+        observation, _, terminated, truncated, info = env.step(policy.act(observation))
+        steps += 1
+        if terminated or truncated:
+            break
+    if truncated:
+        figures = dict.fromkeys(OUTCOME_FIGURES)
+        figures["time_s"] = info["time_s"]
+        status = TRUNCATED
+    else:
+        figures = {key: info["outcome"][key] for key in OUTCOME_FIGURES}
+        status = info["outcome"]["status"]
+    return {"index": index, "policy": policy.name, "seed": seed, "scenario": scenario.to_dict(),
+            "has_pull": scenario.pull is not None, "status": status, **figures,
+            "truncation_reason": info.get("truncation_reason"), "steps": steps,
+            "wall_s": time.perf_counter() - started_s}
+
+
+def _default_policy_factory(name: str):
+    from baselines import make_policy
+
+    return make_policy(name)
+
+
+class _EpisodeRunner:
+    """One env and one policy per name, built once, playing (policy name, index, scenario, seed)
+    tasks; lives in the evaluating process (one worker) or in each worker process."""
+
+    def __init__(self, env_kwargs: dict, policy_factory: Callable | None, policy_names: list[str]):
+        factory = policy_factory or _default_policy_factory
+        self.env = ShadowHandoverEnv(**env_kwargs)
+        self.policies = {name: factory(name) for name in policy_names}
+
+    def __call__(self, task: tuple[str, int, Scenario, int]) -> dict:
+        name, index, scenario, seed = task
+        return run_episode(self.env, self.policies[name], scenario, seed, index)
+
+
+_WORKER_RUNNER: _EpisodeRunner | None = None  # the runner of a worker process
+
+
+def _init_worker(env_kwargs: dict, policy_factory: Callable | None, policy_names: list[str]) -> None:
+    global _WORKER_RUNNER
+    _WORKER_RUNNER = _EpisodeRunner(env_kwargs, policy_factory, policy_names)
+
+
+def _run_in_worker(task: tuple[str, int, Scenario, int]) -> dict:
+    return _WORKER_RUNNER(task)
+
+
+def _run_description(scenarios: list[Scenario], policy_names: list[str], seed: int, env_kwargs: dict) -> dict:
+    """What ``run.json`` holds; two calls of ``evaluate`` with equal descriptions play the same episodes."""
+    suite_json = json.dumps([s.to_dict() for s in scenarios], sort_keys=True)
+    return {"suite_size": len(scenarios), "suite_sha256": hashlib.sha256(suite_json.encode()).hexdigest(),
+            "policies": list(policy_names), "seed": seed, "env_kwargs": env_kwargs}
+
+
+def _read_finished(path: Path, run: dict) -> dict[tuple[str, int], dict]:
+    """The records already in ``episodes.jsonl``, keyed by (policy, index).
+
+    A last line that is not valid JSON (cut short by an interrupted run) is removed from the file,
+    and a missing final newline is added, so that appending goes on cleanly.  Any other bad line,
+    a record outside the run or a repeated (policy, index) raises ValueError.
+    """
+    if not path.exists():
+        return {}
+    content = path.read_bytes()
+    lines = io.BytesIO(content).readlines()
+    finished, good_bytes = {}, 0
+    for number, line in enumerate(lines, 1):
+        try:
+            record = json.loads(line)
+        except ValueError:
+            if number == len(lines):
+                break
+            raise ValueError(f"{path}, line {number}: not a JSON record") from None
+        key = (record.get("policy"), record.get("index"))
+        if key[0] not in run["policies"] or key[1] not in range(run["suite_size"]):
+            raise ValueError(f"{path}, line {number}: episode {key} is not part of this run")
+        if key in finished:
+            raise ValueError(f"{path}, line {number}: episode {key} is recorded twice")
+        finished[key] = record
+        good_bytes += len(line)
+    with path.open("r+b") as f:
+        f.truncate(good_bytes)
+        if good_bytes and not content[:good_bytes].endswith(b"\n"):
+            f.seek(good_bytes)
+            f.write(b"\n")
+    return finished
+
+
+def _rate(count: int, total: int) -> dict:
+    """``{"rate", "ci95": [lo, hi], "count"}``: Wilson interval (scipy); rate and interval None when total is 0."""
+    if total == 0:
+        return {"rate": None, "ci95": None, "count": count}
+    ci = binomtest(count, total).proportion_ci(confidence_level=CONFIDENCE_LEVEL, method="wilson")
+    return {"rate": count / total, "ci95": [float(ci.low), float(ci.high)], "count": count}
+
+
+def _median(values: list[float]) -> float | None:
+    return float(np.median(values)) if values else None
+
+
+def summarize(records: list[dict], policy_names: list[str]) -> dict:
+    """Per policy (in ``policy_names`` order), from its episode records (``run_episode``):
+
+    ``episodes``, ``episodes_with_pull``; ``<status>_rate`` for each of handover, false_release,
+    drop, missed_handover, over_force, held and truncated, as ``{"rate", "ci95": [lo, hi],
+    "count"}`` (Wilson 95 % interval); ``denominators``: the episode count behind each rate, which
+    is all episodes except for ``missed_handover_rate``, taken over the episodes with a pull (its
+    rate and interval are None when there is none); ``latency_median_s``, ``latency_p95_s`` (over
+    handover episodes) and ``peak_force_median_N`` (over episodes that were not truncated), None
+    when there are no such episodes.
+    """
+    summary = {}
+    for name in policy_names:
+        mine = [r for r in records if r["policy"] == name]
+        denominators = {f"{status}_rate": len(mine) for status in RATE_STATUSES}
+        denominators.update(dict.fromkeys(PULL_ONLY_RATES, sum(r["has_pull"] for r in mine)))
+        entry = {"episodes": len(mine), "episodes_with_pull": denominators["missed_handover_rate"]}
+        for status in RATE_STATUSES:
+            key = f"{status}_rate"
+            entry[key] = _rate(sum(r["status"] == status for r in mine), denominators[key])
+        entry["denominators"] = denominators
+        latencies_s = [r["latency_s"] for r in mine if r["status"] == "handover"]
+        entry["latency_median_s"] = _median(latencies_s)
+        entry["latency_p95_s"] = float(np.percentile(latencies_s, 95)) if latencies_s else None
+        entry["peak_force_median_N"] = _median([r["peak_force_N"] for r in mine if r["status"] != TRUNCATED])
+        summary[name] = entry
+    return summary
+
+
+def _percent_cell(rate: dict) -> str:
+    if rate["rate"] is None:
+        return "n/a"
+    lo, hi = rate["ci95"]
+    return f"{100 * rate['rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"
+
+
+def _number_cell(value: float | None, digits: int) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}"
+
+
+def summary_markdown(summary: dict) -> str:
+    """``summary`` (``summarize``) as a Markdown table, one row per policy, with a note on the denominators."""
+    rate_keys = [f"{status}_rate" for status in RATE_STATUSES]
+    header = (["policy", "episodes"] + [key.removesuffix("_rate").replace("_", " ") for key in rate_keys]
+              + ["latency median (s)", "latency p95 (s)", "peak force median (N)"])
+    lines = [
+        "# Evaluation summary",
+        "",
+        "Rates in % with Wilson 95 % intervals, over all episodes of the suite except *missed handover*, "
+        "which is over the episodes with a pull (count in brackets after the policy's episodes). "
+        "Latency (release time − pull onset) over handover episodes.",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+    ]
+    for name, entry in summary.items():
+        cells = ([name, f"{entry['episodes']} ({entry['episodes_with_pull']} with pull)"]
+                 + [_percent_cell(entry[key]) for key in rate_keys]
+                 + [_number_cell(entry["latency_median_s"], 3), _number_cell(entry["latency_p95_s"], 3),
+                    _number_cell(entry["peak_force_median_N"], 2)])
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path | str, workers: int = 1,
+             seed: int = 0, policy_factory: Callable | None = None, env_kwargs: dict | None = None,
+             progress: bool = True) -> dict:
+    """Play every policy on every scenario, record each episode, and return the summary.
+
+    Guarantees:
+
+    * Episode ``i`` is played with seed ``seed + i`` by every policy.
+    * Each finished episode's record (``run_episode``) is appended to ``out_dir/episodes.jsonl``
+      as one JSON line and flushed at once: an interrupted run loses no finished episode.
+    * Resuming: calling again with the same arguments plays only the (policy, index) episodes not
+      yet in ``episodes.jsonl`` (a last line cut short is dropped).  ``out_dir/run.json`` records
+      the run (suite size and checksum, policy names, seed, env kwargs); a call describing a
+      different run raises ValueError before anything is played or written.
+    * ``workers`` > 1: episodes run in that many "spawn" worker processes, each building one env
+      (``ShadowHandoverEnv(**env_kwargs)``) and its policies once; the results are the same as
+      with ``workers=1``, which runs in this process.
+    * ``policy_factory(name)`` builds a policy (default ``baselines.make_policy``); it must be
+      picklable (a module-level function) when ``workers`` > 1, and the policy's ``name`` must be
+      the name asked for.  ``env_kwargs`` must be JSON-able (it goes into ``run.json``).
+    * ``summary.json`` (``summarize``) and ``summary.md`` (``summary_markdown``) are written when all
+      episodes are done; the summary is returned.  ``progress``: a tqdm bar counting episodes.
+    """
+    scenarios, policy_names, out_dir = list(scenarios), list(policy_names), Path(out_dir)
+    env_kwargs = {} if env_kwargs is None else env_kwargs
+    if not scenarios:
+        raise ValueError("the suite holds no scenario")
+    if not policy_names or len(set(policy_names)) != len(policy_names):
+        raise ValueError(f"policy_names must be non-empty and without repeats, got {policy_names}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    try:
+        run = json.loads(json.dumps(_run_description(scenarios, policy_names, seed, env_kwargs)))
+    except TypeError as err:
+        raise ValueError(f"env_kwargs must be JSON-able (it is recorded in {RUN_FILE}): {err}") from None
+    for name in policy_names:  # unknown names fail here, not in a worker
+        policy = (policy_factory or _default_policy_factory)(name)
+        if policy.name != name:
+            raise ValueError(f"policy_factory({name!r}) made a policy named {policy.name!r}")
+
+    run_path, episodes_path = out_dir / RUN_FILE, out_dir / EPISODES_FILE
+    if run_path.exists():
+        recorded = json.loads(run_path.read_text())
+        if recorded != run:
+            changed = sorted(k for k in run.keys() | recorded.keys() if recorded.get(k) != run.get(k))
+            raise ValueError(f"{out_dir} holds a different run (differs in {changed}); use another directory")
+    elif episodes_path.exists():
+        raise ValueError(f"{episodes_path} exists without {RUN_FILE}: cannot tell which run it belongs to")
+    else:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        run_path.write_text(json.dumps(run, indent=2) + "\n")
+
+    finished = _read_finished(episodes_path, run)
+    tasks = [(name, index, scenario, seed + index) for index, scenario in enumerate(scenarios)
+             for name in policy_names if (name, index) not in finished]
+    total = len(scenarios) * len(policy_names)
+    with episodes_path.open("a") as log, tqdm(total=total, initial=total - len(tasks), unit="episode",
+                                              disable=not progress) as bar:
+        def record(episode: dict) -> None:
+            log.write(json.dumps(episode) + "\n")
+            log.flush()
+            finished[(episode["policy"], episode["index"])] = episode
+            bar.update()
+
+        if workers == 1 or len(tasks) <= 1:
+            if tasks:
+                runner = _EpisodeRunner(env_kwargs, policy_factory, policy_names)
+                for task in tasks:
+                    record(runner(task))
+        else:
+            context = multiprocessing.get_context(START_METHOD)
+            with context.Pool(min(workers, len(tasks)), initializer=_init_worker,
+                              initargs=(env_kwargs, policy_factory, policy_names)) as pool:
+                for episode in pool.imap_unordered(_run_in_worker, tasks):
+                    record(episode)
+
+    records = [finished[(name, index)] for name in policy_names for index in range(len(scenarios))]
+    summary = summarize(records, policy_names)
+    (out_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")
+    (out_dir / SUMMARY_MD_FILE).write_text(summary_markdown(summary))
+    return summary

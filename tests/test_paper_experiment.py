@@ -1,0 +1,50 @@
+"""Figs. 3 and 5, the eval command on a suite file, and the GMM data pipeline end to end."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from handover_gym.paper_figures import write_rotation_forces, write_rotation_then_pull
+from handover_gym.scenarios import paper_protocol
+
+
+def test_fig3_forces_stay_near_the_reference_during_a_rotation(tmp_path):
+    summary = write_rotation_forces(tmp_path)
+    assert summary["outcome"]["status"] == "held"
+    deviation = np.array(summary["max_deviation_from_reference_N"])
+    assert (deviation > 0.02).all() and (deviation < 1.5).all()  # the fingers feel it and comply
+    assert (tmp_path / "rotation_forces.png").stat().st_size > 10_000
+
+
+def test_fig5_gmm_bayes_hands_over_after_a_rotation(tmp_path):
+    summary = write_rotation_then_pull(tmp_path)
+    assert summary["outcome"]["status"] == "handover"
+    assert summary["outcome"]["release_time_s"] > summary["pull_onset_s"]
+    assert (tmp_path / "rotation_then_pull.png").stat().st_size > 10_000
+
+
+def test_eval_command_on_a_suite_file(tmp_path):
+    suite = tmp_path / "two.json"
+    suite.write_text(json.dumps([s.to_dict() for s in paper_protocol()[:2]]))
+    out = tmp_path / "run"
+    subprocess.run([sys.executable, "-m", "handover_gym.cli", "eval", "--suite", str(suite), "--policy",
+                    "never,gmm-bayes", "--out", str(out), "--workers", "1"], capture_output=True, check=True)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["never"]["missed_handover_rate"]["count"] == 2
+    assert summary["gmm-bayes"]["episodes"] == 2
+    assert len((out / "episodes.jsonl").read_text().splitlines()) == 4
+    assert "gmm-bayes" in (out / "summary.md").read_text()
+
+
+def test_collect_and_fit_produce_a_model(tmp_path):
+    from baselines.gmm_bayes import GmmBayesModel
+    from baselines.training import collect, fit
+
+    counts = collect(12, tmp_path / "data.npz", seed=5)
+    assert counts["samples"] > 500 and counts["pull"] > 0 and counts["quiet"] > 0
+    report = fit(tmp_path / "data.npz", tmp_path / "model.npz")
+    model = GmmBayesModel.load(tmp_path / "model.npz")
+    assert model.pull.n_components == report["k_pull"] and 1 <= report["k_other"] <= 8
+    assert report["load_change_threshold_N"] > 0
