@@ -227,14 +227,6 @@ def estimate_force_E(
     calibration press: P grows linearly with force while a grows too, so with the default parameters a
     noiseless pad-centre press of 1 N reads ~0.67 N, 2 N reads 2 N and 4 N reads ~5.8 N.
     """
-    return estimate_force_and_centre_E(pdc_delta_counts, electrode_delta_counts, params)[0]
-
-
-def estimate_force_and_centre_E(
-    pdc_delta_counts: np.ndarray, electrode_delta_counts: np.ndarray, params: BioTacParams
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``estimate_force_E`` and, from the same weights λ, the λ-weighted electrode centre (..., 3)
-    (where the contact presses, on the core) and Σ λ (...), zero where nothing presses."""
     electrode_delta = np.asarray(electrode_delta_counts, dtype=float)
     lead = electrode_delta.shape[:-1]
     electrode_delta = np.ascontiguousarray(electrode_delta.reshape(-1, N_ELECTRODES))
@@ -243,7 +235,7 @@ def estimate_force_and_centre_E(
     force_E, centre_E, weight_sum = np.empty((n, 3)), np.empty((n, 3)), np.empty(n)
     _estimate_kernel(pdc_delta, electrode_delta, params.e_m_counts, params.pdc_pa_per_count,
                      ELECTRODE_DISC_AREA_M2, ELECTRODE_NORMAL_E, ELECTRODE_POS_E, force_E, centre_E, weight_sum)
-    return force_E.reshape(lead + (3,)), centre_E.reshape(lead + (3,)), weight_sum.reshape(lead)
+    return force_E.reshape(lead + (3,))
 
 
 @dataclass(frozen=True)

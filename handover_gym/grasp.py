@@ -54,7 +54,6 @@ class GraspParams:
 @dataclass
 class GraspResult:
     holding_torque_nm: np.ndarray  # actuator torques of the settled grasp (finger actuators)
-    object_pos_B: np.ndarray  # object centre after settling
     in_contact: np.ndarray  # (3,) bool: each skin touching the object
 
 
@@ -103,7 +102,6 @@ def close_grasp(world: World, rng: np.random.Generator, params: GraspParams = Gr
     world.step(round(params.settle_time_s / TIMESTEP_S))
     return GraspResult(
         holding_torque_nm=data.actuator_force[world.finger_actuator_id].copy(),
-        object_pos_B=world.object_pos_B(),
         in_contact=world.touching(),
     )
 

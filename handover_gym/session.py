@@ -46,7 +46,6 @@ class HoldStats:
     peak_force_N: float = 0.0  # largest fingertip force norm (true contact force)
     max_displacement_m: float = 0.0  # largest distance of the object from its settled position
     lost_contact_samples: int = 0  # samples with fewer than two skins touching the object
-    forces_B: list[np.ndarray] = field(default_factory=list)  # per sample, when recording
 
 
 class GraspSession:
@@ -71,7 +70,6 @@ class GraspSession:
         self.settled_object_pos_B = np.zeros(3)
         self.stats = HoldStats()
         self.sample = SampleTruth()
-        self.record = False
         self.last_estimate = None  # the force source's reading of the latest sample
 
     @property
@@ -85,7 +83,7 @@ class GraspSession:
         return round(self.world.data.time - self.t0, 9)
 
     def reset(self, rng: np.random.Generator, events: Sequence[PerturbationEvent] = (),
-              record: bool = False, bank: GraspBank | None = None) -> None:
+              bank: GraspBank | None = None) -> None:
         """Tare the sensors, close a new grasp (or draw a settled one from ``bank``), capture its
         reference forces F̄, arm the person."""
         self.force_source.reset(self.world, rng)
@@ -107,7 +105,6 @@ class GraspSession:
         self.settled_object_pos_B = self.world.object_pos_B()
         self.stats = HoldStats()
         self.sample = SampleTruth()
-        self.record = record
 
     def release(self) -> None:
         """Let go: the fingers open with a fixed command, the torque that would pull each fingertip
@@ -146,8 +143,6 @@ class GraspSession:
         sample.touching = touching = int(np.count_nonzero(world.touching()))
         if touching < 2:
             stats.lost_contact_samples += 1
-        if self.record:
-            stats.forces_B.append(true_W @ world.palm_rot_W)
 
     def run(self, duration_s: float) -> HoldStats:
         for _ in range(round(duration_s / CONTROL_PERIOD_S)):

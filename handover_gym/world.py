@@ -173,9 +173,9 @@ def _contact_data_bits(*fields: str) -> int:
 class World:
     """Hand + object + person, compiled.  ``step(n)`` runs ``n`` physics steps in C and checks them."""
 
-    def __init__(self, obj: ObjectSpec = ObjectSpec(), object_pose_B=None, with_probe: bool = False):
+    def __init__(self, obj: ObjectSpec = ObjectSpec(), with_probe: bool = False):
         self.object_spec = obj
-        pos_B, quat_B = nominal_object_pose_B() if object_pose_B is None else object_pose_B
+        pos_B, quat_B = nominal_object_pose_B()
         # The hand stands upright with the wrist held at zero, so B is world-aligned at the palm.
         object_pos_W = hand.palm_pos_at_zero_pose_m(FOREARM_POS_M) + np.asarray(pos_B, float)
         self.spec, names = build_spec(obj, object_pos_W, quat_B, with_probe)
