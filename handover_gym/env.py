@@ -15,11 +15,10 @@ from handover_gym.objects import ObjectSpec
 from handover_gym.observations import DEFAULT_WINDOW, ObservationBuilder, observation_shape
 from handover_gym.outcome import FORCE_LIMIT_N, OutcomeTracker
 from handover_gym.scenarios import PATIENCE_S, SamplerRanges, Scenario, sample
-from handover_gym.sensing import FORCE_SOURCES, BioTacForceSource, OracleForceSource
-from handover_gym.session import GraspSession
+from handover_gym.sensing import FORCE_SOURCES, make_force_source
+from handover_gym.session import CONTROLLERS, GraspSession
 from handover_gym.world import PhysicsInstability
 
-CONTROLLERS = ("effort", "position")
 _PLAIN_ACTION_TYPES = (int, np.int64, np.int32)
 RESET_OPTION_KEYS = ("scenario",)
 DEFAULT_CAMERA = {"distance": 0.42, "azimuth": 145.0, "elevation": -20.0, "lookat": np.array([0.03, -0.08, 0.43])}
@@ -290,11 +289,10 @@ class ShadowHandoverEnv(gym.Env):
         return self._sessions[obj]
 
     def _force_source_for(self, scenario: Scenario):
-        if self.force_source_name == "oracle":
-            return OracleForceSource()
+        """The env's force source with the scenario's sensor noise and drift (times ``noise_scale``)."""
         params = BioTacParams(noise_scale=scenario.sensor.noise_scale * self.noise_scale,
                               drift_scale=scenario.sensor.drift_scale * self.noise_scale)
-        return BioTacForceSource(params)
+        return make_force_source(self.force_source_name, params)
 
     def _sample(self, estimate) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """(ᴮf (3, 3), ᴱf (3, 3), raw (3, 20) or None) of a force-source estimate."""

@@ -170,6 +170,7 @@ class BioTacForceSource:
 
 
 def make_force_source(name: str, params: BioTacParams = BioTacParams()) -> ForceSource:
+    """``biotac`` (with ``params``) or ``oracle`` (which has no parameters)."""
     if name == "biotac":
         return BioTacForceSource(params)
     if name == "oracle":

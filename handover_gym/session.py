@@ -23,6 +23,7 @@ from handover_gym.person import Person
 from handover_gym.scenarios import PerturbationEvent
 from handover_gym.world import TIMESTEP_S, World
 
+CONTROLLERS = ("effort", "position")
 CONTROL_PERIOD_S = 0.01  # one BioTac sample (about 100 Hz on the real sensor)
 # Opening after a release: each fingertip pulled back along its holding force with 1 N, about the
 # grasp's own force, so the fingers clear the object within a few tens of milliseconds.
@@ -55,8 +56,8 @@ class GraspSession:
                  force_source: str | ForceSource = "biotac", effort_gain: float = 0.3,
                  posture_stiffness: float = 0.6,
                  grasp_params: GraspParams = GraspParams(), world: World | None = None):
-        if controller not in ("effort", "position"):
-            raise ValueError(f"controller must be one of ('effort', 'position'), got {controller!r}")
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         self.world = world if world is not None else World(obj)
         self.controller_name = controller
         self.force_source = make_force_source(force_source) if isinstance(force_source, str) else force_source
