@@ -145,25 +145,31 @@ class BioTacForceSource:
     def contacts_E(self, world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each skin's contacts in its own BioTac frame: points (3, C, 3) m, forces of the object on
         the skin (3, C, 3) N, validity (3, C) (see ``_sensor_frames_kernel``)."""
+        return self._contacts_E(world, *self._sensor_poses_W(world))
+
+    def _sensor_poses_W(self, world: World) -> tuple[np.ndarray, np.ndarray]:
+        """(rotations (3, 3, 3), origins (3, 3)) of the three BioTac frames in world."""
+        return world.data.site_xmat[self._site_ids].reshape(3, 3, 3), world.data.site_xpos[self._site_ids]
+
+    def _contacts_E(self, world: World, rot_E: np.ndarray, origin_W: np.ndarray):
         sd = world.data.sensordata
         rows = sd[self._rows_idx].reshape(3, CONTACTS_PER_SKIN, _CONTACT_ROW)
         points_E, forces_E = np.empty((3, CONTACTS_PER_SKIN, 3)), np.empty((3, CONTACTS_PER_SKIN, 3))
         valid = np.empty((3, CONTACTS_PER_SKIN), dtype=np.bool_)
-        _sensor_frames_kernel(rows, sd[self._net_idx], world.data.site_xmat[self._site_ids].reshape(3, 3, 3),
-                              world.data.site_xpos[self._site_ids], points_E, forces_E, valid)
+        _sensor_frames_kernel(rows, sd[self._net_idx], rot_E, origin_W, points_E, forces_E, valid)
         return points_E, forces_E, valid
 
     def measure(self, world: World) -> ContactEstimate:
-        reading = self.sensors.sample(*self.contacts_E(world))
+        rot_E, origin_W = self._sensor_poses_W(world)  # gathered once per sample, used twice
+        reading = self.sensors.sample(*self._contacts_E(world, rot_E, origin_W))
         pdc_delta, electrode_delta = self.sensors.tared(reading)
         object_on_tip_E, centre_E, weight_sum = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
         p = self.params
         _estimate_kernel(pdc_delta, electrode_delta, p.e_m_counts, p.pdc_pa_per_count, ELECTRODE_DISC_AREA_M2,
                          ELECTRODE_NORMAL_E, ELECTRODE_POS_E, object_on_tip_E, centre_E, weight_sum)
         forces_B, points_W = np.empty((3, 3)), np.empty((3, 3))
-        _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum,
-                                 world.data.site_xmat[self._site_ids].reshape(3, 3, 3),
-                                 world.data.site_xpos[self._site_ids], world.palm_rot_W, PAD_POINT_E, forces_B, points_W)
+        _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, rot_E, origin_W, world.palm_rot_W,
+                                 PAD_POINT_E, forces_B, points_W)
         self.last_reading, self.last_force_E = reading, object_on_tip_E
         self.last_estimate = ContactEstimate(forces_B, points_W)
         return self.last_estimate
