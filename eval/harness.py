@@ -83,7 +83,7 @@ def run_episode(env: ShadowHandoverEnv, policy, scenario: Scenario, seed: int, i
 
 
 def _default_policy_factory(name: str):
-    from baselines import make_policy
+    from eval.policies import make_policy
 
     return make_policy(name)
 
@@ -248,7 +248,7 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
     * ``workers`` > 1: episodes run in that many "spawn" worker processes, each building one env
       (``ShadowHandoverEnv(**env_kwargs)``) and its policies once; the results are the same as
       with ``workers=1``, which runs in this process.
-    * ``policy_factory(name)`` builds a policy (default ``baselines.make_policy``); it must be
+    * ``policy_factory(name)`` builds a policy (default ``eval.policies.make_policy``); it must be
       picklable (a module-level function) when ``workers`` > 1, and the policy's ``name`` must be
       the name asked for.  ``env_kwargs`` must be JSON-able (it goes into ``run.json``).
     * ``summary.json`` (``summarize``) and ``summary.md`` (``summary_markdown``) are written when all

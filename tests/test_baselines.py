@@ -5,7 +5,7 @@ import timeit
 import numpy as np
 import pytest
 
-from baselines import POLICIES, make_policy
+from baselines import BASELINES, make_baseline
 from baselines.gmm_bayes import GmmBayesPolicy, Mixture, load_model, pull_features
 from handover_gym.observations import FORCE_SCALE_N
 
@@ -72,10 +72,10 @@ def _deviation_for(theta):
 
 
 def test_rules():
-    threshold = make_policy("threshold@0.5")
+    threshold = make_baseline("threshold@0.5")
     assert threshold.act(_event_observation(np.zeros(9), load_change_N=0.4)) == 0
     assert threshold.act(_event_observation(np.zeros(9), load_change_N=0.6)) == 1
-    share = make_policy("load-share@0.5")
+    share = make_baseline("load-share@0.5")
     share.reset()
     settled = np.zeros(31, dtype=np.float32)
     settled[18:21] = (0.0, 0.0, 0.16)  # the weight, carried by the hand
@@ -83,17 +83,17 @@ def test_rules():
     lifted[18:21] = (0.0, 0.0, 0.04)  # the receiver carries three quarters of it
     assert share.act(settled) == 0
     assert [share.act(lifted) for _ in range(3)] == [0, 0, 1]
-    assert make_policy("never").act(lifted) == 0
+    assert make_baseline("never").act(lifted) == 0
 
 
 @pytest.mark.parametrize("name", ["nope", "never@1", "gmm-bayes@high"])
 def test_unknown_policy_is_rejected(name):
     with pytest.raises(ValueError, match="policy"):
-        make_policy(name)
+        make_baseline(name)
 
 
 def test_every_listed_policy_builds():
-    assert [make_policy(n).name for n in POLICIES] == list(POLICIES)
+    assert [make_baseline(n).name for n in BASELINES] == list(BASELINES)
 
 
 def test_compiled_features_equal_the_numpy_definition():

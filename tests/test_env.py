@@ -203,7 +203,7 @@ def test_video_command_writes_a_clip(tmp_path):
 
     scenario = tmp_path / "quiet.json"
     scenario.write_text(json.dumps(quiet(duration=0.6).to_dict()))
-    out = subprocess.run([sys.executable, "-m", "handover_gym.cli", "video", "--scenario", str(scenario),
+    out = subprocess.run([sys.executable, "-m", "eval.cli", "video", "--scenario", str(scenario),
                           "--out", str(tmp_path / "clip.mp4")], capture_output=True, text=True, check=True)
     assert json.loads(out.stdout)["outcome"]["status"] == "held"
     reader = imageio.get_reader(str(tmp_path / "clip.mp4"))

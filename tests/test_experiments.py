@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from handover_gym.bench import run_bench
-from handover_gym.fig1 import write_fig1
+from eval.bench import run_bench
+from eval.fig1 import write_fig1
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -35,14 +35,14 @@ def test_bench_reports_its_figures_from_one_run():
 
 
 def test_cli_bench_writes_json(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "handover_gym.cli", "bench", "--out", str(tmp_path)],
+    out = subprocess.run([sys.executable, "-m", "eval.cli", "bench", "--out", str(tmp_path)],
                          capture_output=True, text=True, check=True)
     printed = json.loads(out.stdout)
     assert json.loads((tmp_path / "bench.json").read_text()).keys() == printed.keys()
 
 
 def test_cli_rejects_an_unknown_figure(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "handover_gym.cli", "figure", "fig9", "--out", str(tmp_path)],
+    out = subprocess.run([sys.executable, "-m", "eval.cli", "figure", "fig9", "--out", str(tmp_path)],
                          capture_output=True, text=True)
     assert out.returncode == 2
     assert "position-vs-effort" in out.stderr

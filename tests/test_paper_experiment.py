@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from handover_gym.paper_figures import write_rotation_forces, write_rotation_then_pull
+from eval.paper_figures import write_rotation_forces, write_rotation_then_pull
 from handover_gym.scenarios import paper_protocol
 
 
@@ -29,7 +29,7 @@ def test_eval_command_on_a_suite_file(tmp_path):
     suite = tmp_path / "two.json"
     suite.write_text(json.dumps([s.to_dict() for s in paper_protocol()[:2]]))
     out = tmp_path / "run"
-    subprocess.run([sys.executable, "-m", "handover_gym.cli", "eval", "--suite", str(suite), "--policy",
+    subprocess.run([sys.executable, "-m", "eval.cli", "eval", "--suite", str(suite), "--policy",
                     "never,gmm-bayes", "--out", str(out), "--workers", "1"], capture_output=True, check=True)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["never"]["missed_handover_rate"]["count"] == 2

@@ -8,7 +8,7 @@ import pytest
 from handover_gym.biotac import BioTacParams
 from handover_gym.grasp import close_grasp
 from handover_gym.sensing import BioTacForceSource, make_force_source
-from handover_gym.sensor_report import write_sensor_report
+from eval.sensor_report import write_sensor_report
 from handover_gym.session import GraspSession
 
 

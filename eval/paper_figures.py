@@ -86,7 +86,7 @@ def write_rotation_forces(out_dir: Path) -> dict:
 
 
 def write_rotation_then_pull(out_dir: Path) -> dict:
-    from baselines import make_policy
+    from eval.policies import make_policy
 
     out_dir.mkdir(parents=True, exist_ok=True)
     ep = _episode(FIG5_SCENARIO, make_policy("gmm-bayes"))

@@ -23,8 +23,8 @@ FIGURES = ("position-vs-effort", "rotation-forces", "rotation-then-pull")
 
 
 def _figure(args: argparse.Namespace) -> dict:
-    from handover_gym.fig1 import write_fig1
-    from handover_gym.paper_figures import write_rotation_forces, write_rotation_then_pull
+    from eval.fig1 import write_fig1
+    from eval.paper_figures import write_rotation_forces, write_rotation_then_pull
 
     writers = {"position-vs-effort": write_fig1, "rotation-forces": write_rotation_forces,
                "rotation-then-pull": write_rotation_then_pull}
@@ -52,19 +52,19 @@ def _fit_gmm(args: argparse.Namespace) -> dict:
 
 
 def _tune(args: argparse.Namespace) -> dict:
-    from baselines.tuning import tune
+    from eval.tuning import tune
 
     return tune(args.out, workers=args.workers)
 
 
 def _bench(args: argparse.Namespace) -> dict:
-    from handover_gym.bench import write_bench
+    from eval.bench import write_bench
 
     return write_bench(args.out)
 
 
 def _sensor_report(args: argparse.Namespace) -> dict:
-    from handover_gym.sensor_report import write_sensor_report
+    from eval.sensor_report import write_sensor_report
 
     return write_sensor_report(args.out)
 
@@ -76,13 +76,13 @@ def _make_suites(args: argparse.Namespace) -> dict:
 
 
 def _video(args: argparse.Namespace) -> dict:
-    from handover_gym.video import write_video
+    from eval.video import write_video
 
     return write_video(args.scenario, args.out, release_at_s=args.release_at)
 
 
 def _paper(args: argparse.Namespace) -> dict:
-    from handover_gym.report import write_paper_report
+    from eval.report import write_paper_report
 
     return write_paper_report(args.out)
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from handover_gym.fig1 import write_fig1
-from handover_gym.paper_figures import write_rotation_forces, write_rotation_then_pull
-from handover_gym.holding import HOLDING_FORCE_N, HOLDING_TORQUE_NM, run_holding_matrix
-from handover_gym.sensor_report import write_sensor_report
+from eval.fig1 import write_fig1
+from eval.paper_figures import write_rotation_forces, write_rotation_then_pull
+from eval.holding import HOLDING_FORCE_N, HOLDING_TORQUE_NM, run_holding_matrix
+from eval.sensor_report import write_sensor_report
 
 
 PAPER_POLICIES = ("gmm-bayes", "gmm-ml", "threshold", "load-share", "never")
