@@ -1,0 +1,255 @@
+"""A vector env whose worker processes each own several envs and step them together.
+
+Gymnasium's ``AsyncVectorEnv`` and SB3's ``SubprocVecEnv`` run one env per process and pay a pipe
+round trip (about 200 µs here) per env per step — as much as the env step itself.  Here each of
+``num_workers`` processes owns a contiguous block of the ``num_envs`` envs; one message per worker
+steps its whole block, and the observations, rewards and flags go back through shared memory, so
+the round trip is paid once per worker per batch (the design of EnvPool and PufferLib).
+
+Why not PufferLib's ``Multiprocessing`` backend: its workers and its main loop spin-wait on
+shared flags, which on a 2-core machine takes the cores from the envs and the learner alike, and
+its package brings pyro-ppl, nvidia-ml-py and rich along.  A blocking pipe message per worker per
+batch costs ~100 µs and never spins; the rest (shared-memory buffers, autoreset) is a few dozen lines.
+
+Semantics (Gymnasium 1.x ``VectorEnv``):
+
+- ``reset(seed=s)`` seeds env ``i`` with ``s + i`` (a list gives one seed per env); ``options``
+  go to every env.  Same seeds, same episodes, bit for bit, whatever the split into workers.
+- Autoreset is **same-step** (``metadata["autoreset_mode"] = AutoresetMode.SAME_STEP``): an env
+  whose episode ends is reset in the same ``step``; its last observation and info are in
+  ``infos["final_obs"]`` / ``infos["final_info"]`` (masks ``infos["_final_obs"]``,
+  ``infos["_final_info"]``), as in Gymnasium's ``SyncVectorEnv`` with that mode.  The reset draws
+  the next scenario from the env's own generator, exactly as a single env reset without a seed.
+- Per-step infos of envs still running are not sent back (they are the simulator's ground truth,
+  which a policy never reads; transporting them would double the cost of a step).  Episode-end
+  infos, with the outcome, always are.
+
+``train.vec_env`` wraps it as an SB3 ``VecEnv``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import traceback
+from collections.abc import Callable, Sequence
+from functools import partial
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+ACTION_DTYPE = np.int64
+START_METHOD = "spawn"  # the env uses numba and MuJoCo: no fork of a process that may run threads
+
+
+def make_env_fn(env_id: str, **env_kwargs) -> Callable[[], gym.Env]:
+    """A picklable env factory: ``gym.make(env_id, **env_kwargs)`` without the passive checker
+    (the env is checked by the test suite; in a hot loop the checker only costs time)."""
+    return partial(gym.make, env_id, disable_env_checker=True, **env_kwargs)
+
+
+def _worker(conn, env_fns, first: int, buffers: dict, obs_shape: tuple, obs_dtype: str, num_envs: int) -> None:
+    """Owns envs ``first .. first + len(env_fns) - 1``; answers one message per command."""
+    try:
+        envs = [fn() for fn in env_fns]
+        block = slice(first, first + len(envs))
+        obs = np.frombuffer(buffers["obs"], dtype=obs_dtype).reshape(num_envs, *obs_shape)[block]
+        actions = np.frombuffer(buffers["actions"], dtype=ACTION_DTYPE)[block]
+        rewards = np.frombuffer(buffers["rewards"], dtype=np.float64)[block]
+        terminated = np.frombuffer(buffers["terminated"], dtype=np.bool_)[block]
+        truncated = np.frombuffer(buffers["truncated"], dtype=np.bool_)[block]
+        conn.send(("ok", None))
+    except Exception:  # the env could not be built: say why in the main process
+        conn.send(("error", traceback.format_exc()))
+        return
+    while True:
+        command, payload = conn.recv()
+        try:
+            if command == "step":
+                finals = []
+                for j, env in enumerate(envs):
+                    o, r, te, tr, info = env.step(int(actions[j]))
+                    rewards[j], terminated[j], truncated[j] = r, te, tr
+                    if te or tr:
+                        finals.append((j, o, info))
+                        o, _ = env.reset()
+                    obs[j] = o
+                conn.send(("ok", finals))
+            elif command == "reset":
+                seeds, options = payload
+                infos = []
+                for j, env in enumerate(envs):
+                    obs[j], info = env.reset(seed=seeds[j], options=options[j])
+                    infos.append(info)
+                conn.send(("ok", infos))
+            elif command == "call":
+                name, args, kwargs = payload
+                results = []
+                for env in envs:
+                    attr = env.get_wrapper_attr(name)
+                    results.append(attr(*args, **kwargs) if callable(attr) else attr)
+                conn.send(("ok", results))
+            elif command == "set_attr":
+                name, values = payload
+                for env, value in zip(envs, values):
+                    env.set_wrapper_attr(name, value)
+                conn.send(("ok", None))
+            elif command == "close":
+                for env in envs:
+                    env.close()
+                conn.send(("ok", None))
+                return
+            else:
+                raise ValueError(f"unknown command {command!r}")
+        except Exception:
+            conn.send(("error", traceback.format_exc()))
+
+
+class BatchedVectorEnv(VectorEnv):
+    """``num_envs`` envs stepped by ``num_workers`` processes, each owning a block of them.
+
+    ``env_fns`` is one picklable factory per env (``make_env_fn``), or use ``make`` for ids.
+    ``num_workers`` defaults to the cores available, at most ``num_envs``.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], num_workers: int | None = None):
+        num_envs = len(env_fns)
+        if num_envs < 1:
+            raise ValueError("env_fns: at least one env factory is needed")
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        num_workers = min(num_envs, cores) if num_workers is None else num_workers
+        if isinstance(num_workers, bool) or not isinstance(num_workers, int) or not 1 <= num_workers <= num_envs:
+            raise ValueError(f"num_workers must be an integer in [1, num_envs={num_envs}], got {num_workers!r}")
+        self.num_envs, self.num_workers = num_envs, num_workers
+        # contiguous blocks, as even as possible: worker w owns envs bounds[w] .. bounds[w + 1] - 1
+        self._bounds = np.linspace(0, num_envs, num_workers + 1).round().astype(int)
+        ctx = mp.get_context(START_METHOD)
+        probe = env_fns[0]()  # the spaces, to size the shared buffers (an env builds its world lazily)
+        obs_space, act_space, env_metadata = probe.observation_space, probe.action_space, probe.metadata
+        probe.close()
+        if not isinstance(obs_space, gym.spaces.Box) or not isinstance(act_space, gym.spaces.Discrete):
+            raise ValueError("BatchedVectorEnv needs a Box observation space and a Discrete action space")
+        obs_dtype = np.dtype(obs_space.dtype)
+        shape = obs_space.shape
+        self._buffers = {
+            "obs": ctx.RawArray("b", num_envs * int(np.prod(shape)) * obs_dtype.itemsize),
+            "actions": ctx.RawArray("b", num_envs * np.dtype(ACTION_DTYPE).itemsize),
+            "rewards": ctx.RawArray("b", num_envs * 8),
+            "terminated": ctx.RawArray("b", num_envs),
+            "truncated": ctx.RawArray("b", num_envs),
+        }
+        self._obs = np.frombuffer(self._buffers["obs"], dtype=obs_dtype).reshape(num_envs, *shape)
+        self._actions = np.frombuffer(self._buffers["actions"], dtype=ACTION_DTYPE)
+        self._rewards = np.frombuffer(self._buffers["rewards"], dtype=np.float64)
+        self._terminated = np.frombuffer(self._buffers["terminated"], dtype=np.bool_)
+        self._truncated = np.frombuffer(self._buffers["truncated"], dtype=np.bool_)
+        self._conns, self._processes = [], []
+        for w in range(num_workers):
+            lo, hi = int(self._bounds[w]), int(self._bounds[w + 1])
+            parent, child = ctx.Pipe()
+            process = ctx.Process(target=_worker, args=(child, list(env_fns[lo:hi]), lo, self._buffers, shape,
+                                                        obs_dtype.str, num_envs), daemon=True)
+            process.start()
+            child.close()
+            self._conns.append(parent)
+            self._processes.append(process)
+        self.closed = False
+        self._gather()  # every worker has built its envs
+        self.single_observation_space, self.single_action_space = obs_space, act_space
+        self.metadata = {**env_metadata, "autoreset_mode": AutoresetMode.SAME_STEP}
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+
+    @classmethod
+    def make(cls, env_id: str, num_envs: int, num_workers: int | None = None, **env_kwargs) -> "BatchedVectorEnv":
+        return cls([make_env_fn(env_id, **env_kwargs)] * num_envs, num_workers)
+
+    # -- the VectorEnv API ------------------------------------------------------------------------
+    def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed: a list needs one seed per env ({self.num_envs}), got {len(seeds)}")
+        infos: dict = {}
+        for i, info in enumerate(self.reset_each(seeds, [options] * self.num_envs)):
+            infos = self._add_info(infos, info, i)
+        return self._obs.copy(), infos
+
+    def reset_each(self, seeds: Sequence[int | None], options: Sequence[dict | None]) -> list[dict]:
+        """Reset env ``i`` with ``seeds[i]`` and ``options[i]``; the observations are then in
+        ``observations``; returns the envs' reset infos in env order."""
+        for w, conn in enumerate(self._conns):
+            block = slice(self._bounds[w], self._bounds[w + 1])
+            conn.send(("reset", (list(seeds[block]), list(options[block]))))
+        return [info for block in self._gather() for info in block]
+
+    @property
+    def observations(self) -> np.ndarray:
+        """A copy of the current observations (num_envs, *obs_shape)."""
+        return self._obs.copy()
+
+    def step(self, actions):
+        actions = np.asarray(actions)
+        if actions.shape != (self.num_envs,):
+            raise ValueError(f"actions must have shape ({self.num_envs},), got {actions.shape}")
+        self._actions[:] = actions
+        for conn in self._conns:
+            conn.send(("step", None))
+        infos: dict = {}
+        for w, finals in enumerate(self._gather()):
+            for j, final_obs, final_info in finals:
+                infos = self._add_info(infos, {"final_obs": final_obs, "final_info": final_info},
+                                       int(self._bounds[w]) + j)
+        return (self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), infos)
+
+    def call(self, name: str, *args, **kwargs) -> tuple:
+        """``name(*args, **kwargs)`` on every env (or the attribute's value), in env order."""
+        for conn in self._conns:
+            conn.send(("call", (name, args, kwargs)))
+        return tuple(result for block in self._gather() for result in block)
+
+    def get_attr(self, name: str) -> tuple:
+        return self.call(name)
+
+    def set_attr(self, name: str, values) -> None:
+        values = list(values) if isinstance(values, (list, tuple)) else [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"values: one per env ({self.num_envs}) or a single value, got {len(values)}")
+        for w, conn in enumerate(self._conns):
+            conn.send(("set_attr", (name, values[self._bounds[w]:self._bounds[w + 1]])))
+        self._gather()
+
+    def close_extras(self, **kwargs) -> None:
+        for conn in self._conns:
+            try:
+                conn.send(("close", None))
+                conn.recv()
+            except (BrokenPipeError, EOFError):
+                pass
+        for process in self._processes:
+            process.join(timeout=5)
+            if process.is_alive():
+                process.terminate()
+
+    # -- helpers ----------------------------------------------------------------------------------
+    def _gather(self) -> list:
+        """One answer per worker, in worker order; a worker's exception is raised here."""
+        replies = []
+        for w, conn in enumerate(self._conns):  # all of them, so no answer is left unread
+            try:
+                replies.append(conn.recv())
+            except EOFError:
+                self._processes[w].join(timeout=1)
+                replies.append(("error", f"the worker process exited (code {self._processes[w].exitcode})"))
+        for w, (status, payload) in enumerate(replies):
+            if status == "error":
+                raise RuntimeError(f"BatchedVectorEnv worker {w} failed:\n{payload}")
+        return [payload for _, payload in replies]

@@ -1,0 +1,93 @@
+"""The batched vector env: the same episodes as separate envs, same-step autoreset, the SB3 view."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import handover_gym  # noqa: F401
+from handover_gym.vector import BatchedVectorEnv
+
+ENV_ID = "handover_gym/ShadowHandover-v0"
+NUM_ENVS, STEPS = 3, 260
+
+
+def _actions(seed: int = 0) -> np.ndarray:
+    """Mostly hold, now and then release: episodes end at different steps in different envs."""
+    return (np.random.default_rng(seed).uniform(size=(STEPS, NUM_ENVS)) < 0.01).astype(np.int64)
+
+
+def _separate_rollout(actions):
+    envs = [gym.make(ENV_ID, disable_env_checker=True) for _ in range(NUM_ENVS)]
+    obs = [env.reset(seed=i)[0] for i, env in enumerate(envs)]
+    trajectory, finals = [np.stack(obs)], []
+    for k, row in enumerate(actions):
+        obs = []
+        for i, env in enumerate(envs):
+            o, _, terminated, truncated, info = env.step(int(row[i]))
+            if terminated or truncated:
+                finals.append((k, i, o, info["outcome"]["status"]))
+                o, _ = env.reset()
+            obs.append(o)
+        trajectory.append(np.stack(obs))
+    return np.stack(trajectory), finals
+
+
+@pytest.fixture(scope="module")
+def separate():
+    return _separate_rollout(_actions())
+
+
+def test_batched_env_steps_the_same_episodes_as_separate_envs(separate):
+    trajectory, finals = separate
+    assert len(finals) >= NUM_ENVS  # the rollout does cross episode ends (autoreset is exercised)
+    vec = BatchedVectorEnv.make(ENV_ID, NUM_ENVS, num_workers=2)
+    try:
+        obs, _ = vec.reset(seed=0)
+        batched, batched_finals = [obs], []
+        for k, row in enumerate(_actions()):
+            obs, _, terminated, truncated, infos = vec.step(row)
+            for i in np.flatnonzero(terminated | truncated):
+                assert infos["_final_obs"][i]
+                batched_finals.append((k, int(i), infos["final_obs"][i], infos["final_info"]["outcome"]["status"][i]))
+            batched.append(obs)
+    finally:
+        vec.close()
+    np.testing.assert_array_equal(np.stack(batched), trajectory)  # bit for bit, resets included
+    assert [(k, i, s) for k, i, _, s in batched_finals] == [(k, i, s) for k, i, _, s in finals]
+    for (_, _, o_batched, _), (_, _, o_single, _) in zip(batched_finals, finals):
+        np.testing.assert_array_equal(o_batched, o_single)
+
+
+def test_sb3_view_reports_terminal_observations(separate):
+    pytest.importorskip("stable_baselines3")
+    from train.vec_env import BatchedSB3VecEnv
+
+    trajectory, finals = separate
+    vec = BatchedSB3VecEnv(ENV_ID, NUM_ENVS, num_workers=1)
+    try:
+        vec.seed(0)
+        np.testing.assert_array_equal(vec.reset(), trajectory[0])
+        k_end, i_end, o_end, status = finals[0]
+        for k, row in enumerate(_actions()[: k_end + 1]):
+            obs, _, dones, infos = vec.step(row)
+        assert dones[i_end] and infos[i_end]["outcome"]["status"] == status
+        np.testing.assert_array_equal(infos[i_end]["terminal_observation"], o_end)
+        np.testing.assert_array_equal(obs, trajectory[k_end + 1])
+    finally:
+        vec.close()
+
+
+def test_a_failing_worker_raises_in_the_main_process():
+    vec = BatchedVectorEnv.make(ENV_ID, 2, num_workers=2)
+    try:
+        vec.reset(seed=0)
+        with pytest.raises(RuntimeError, match="worker 1 failed"):
+            vec.step(np.array([0, 7]))  # an action the env rejects, in the second worker's env
+        vec.step(np.array([0, 0]))  # both workers answered: the env is still usable
+    finally:
+        vec.close()
+
+
+def test_bad_arguments_are_rejected():
+    with pytest.raises(ValueError, match="num_workers"):
+        BatchedVectorEnv.make(ENV_ID, 2, num_workers=3)
