@@ -36,7 +36,9 @@ def _eval(args: argparse.Namespace) -> dict:
     from handover_gym.suites import load_suite
 
     names = [n.strip() for n in args.policy.split(",") if n.strip()]
-    return evaluate(load_suite(args.suite), names, args.out, workers=args.workers, seed=args.seed)
+    workers = args.workers if args.workers is not None else (None if args.backend == "ray" else 2)
+    return evaluate(load_suite(args.suite), names, args.out, workers=workers, seed=args.seed,
+                    backend=args.backend, address=args.address)
 
 
 def _collect(args: argparse.Namespace) -> dict:
@@ -106,7 +108,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--policy", required=True, help="comma-separated policy names (never, threshold, "
                     "load-share, gmm-bayes, gmm-ml; NAME@VALUE sets the threshold)")
     ev.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
-    ev.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ev.add_argument("--workers", type=int, default=None,
+                    help="worker processes, or Ray actors (default: 2 locally, one per cluster CPU on Ray)")
+    ev.add_argument("--backend", choices=("local", "ray"), default="local",
+                    help="local processes (default) or a Ray cluster (needs the 'distributed' extra)")
+    ev.add_argument("--address", default=None,
+                    help="with --backend ray: a running cluster's address (default: a local Ray instance)")
     ev.add_argument("--seed", type=int, default=0, help="episode i uses seed + i (default 0)")
     ev.set_defaults(run=_eval)
     col = sub.add_parser("collect", help="labelled GMM training data from never-release rollouts")

@@ -24,7 +24,6 @@ import dataclasses
 import hashlib
 import io
 import json
-import multiprocessing
 import time
 from pathlib import Path
 from typing import Callable
@@ -33,6 +32,7 @@ import numpy as np
 from scipy.stats import binomtest
 from tqdm import tqdm
 
+from eval.backends import BACKENDS, run_local, run_ray
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.outcome import STATUSES, Outcome
 from handover_gym.scenarios import Scenario
@@ -42,7 +42,6 @@ OUTCOME_FIGURES = tuple(f.name for f in dataclasses.fields(Outcome) if f.name !=
 RATE_STATUSES = STATUSES + (TRUNCATED,)  # every outcome status, and truncated
 PULL_ONLY_RATES = ("missed_handover_rate",)  # over the episodes with a pull, not all episodes
 CONFIDENCE_LEVEL = 0.95
-START_METHOD = "spawn"  # the env uses numba and MuJoCo: no fork of a process that may run threads
 
 RUN_FILE, EPISODES_FILE, SUMMARY_FILE, SUMMARY_MD_FILE = "run.json", "episodes.jsonl", "summary.json", "summary.md"
 
@@ -100,18 +99,6 @@ class _EpisodeRunner:
     def __call__(self, task: tuple[str, int, Scenario, int]) -> dict:
         name, index, scenario, seed = task
         return run_episode(self.env, self.policies[name], scenario, seed, index)
-
-
-_WORKER_RUNNER: _EpisodeRunner | None = None  # the runner of a worker process
-
-
-def _init_worker(env_kwargs: dict, policy_factory: Callable | None, policy_names: list[str]) -> None:
-    global _WORKER_RUNNER
-    _WORKER_RUNNER = _EpisodeRunner(env_kwargs, policy_factory, policy_names)
-
-
-def _run_in_worker(task: tuple[str, int, Scenario, int]) -> dict:
-    return _WORKER_RUNNER(task)
 
 
 def _run_description(scenarios: list[Scenario], policy_names: list[str], seed: int, env_kwargs: dict) -> dict:
@@ -231,9 +218,9 @@ def summary_markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path | str, workers: int = 1,
+def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path | str, workers: int | None = 1,
              seed: int = 0, policy_factory: Callable | None = None, env_kwargs: dict | None = None,
-             progress: bool = True) -> dict:
+             progress: bool = True, backend: str = "local", address: str | None = None) -> dict:
     """Play every policy on every scenario, record each episode, and return the summary.
 
     Guarantees:
@@ -248,6 +235,9 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
     * ``workers`` > 1: episodes run in that many "spawn" worker processes, each building one env
       (``ShadowHandoverEnv(**env_kwargs)``) and its policies once; the results are the same as
       with ``workers=1``, which runs in this process.
+    * ``backend`` ``"ray"`` (``eval.backends``): the episodes run as Ray actors' tasks, ``workers``
+      actors (None: one per CPU of the cluster) on the cluster at ``address`` (None: a local Ray
+      instance started for the run); the records and the summary are the local backend's.
     * ``policy_factory(name)`` builds a policy (default ``eval.policies.make_policy``); it must be
       picklable (a module-level function) when ``workers`` > 1, and the policy's ``name`` must be
       the name asked for.  ``env_kwargs`` must be JSON-able (it goes into ``run.json``).
@@ -260,7 +250,11 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
         raise ValueError("the suite holds no scenario")
     if not policy_names or len(set(policy_names)) != len(policy_names):
         raise ValueError(f"policy_names must be non-empty and without repeats, got {policy_names}")
-    if workers < 1:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if workers is None and backend == "local":
+        workers = 1
+    if workers is not None and workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     try:
         run = json.loads(json.dumps(_run_description(scenarios, policy_names, seed, env_kwargs)))
@@ -295,17 +289,11 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
             finished[(episode["policy"], episode["index"])] = episode
             bar.update()
 
-        if workers == 1 or len(tasks) <= 1:
-            if tasks:
-                runner = _EpisodeRunner(env_kwargs, policy_factory, policy_names)
-                for task in tasks:
-                    record(runner(task))
+        runner_args = (env_kwargs, policy_factory, policy_names)
+        if backend == "ray":
+            run_ray(tasks, record, _EpisodeRunner, runner_args, workers=workers, address=address)
         else:
-            context = multiprocessing.get_context(START_METHOD)
-            with context.Pool(min(workers, len(tasks)), initializer=_init_worker,
-                              initargs=(env_kwargs, policy_factory, policy_names)) as pool:
-                for episode in pool.imap_unordered(_run_in_worker, tasks):
-                    record(episode)
+            run_local(tasks, record, _EpisodeRunner, runner_args, workers=workers)
 
     records = [finished[(name, index)] for name in policy_names for index in range(len(scenarios))]
     summary = summarize(records, policy_names)

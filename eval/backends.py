@@ -1,0 +1,91 @@
+"""Where the harness's episodes run: this process, local worker processes, or a Ray cluster.
+
+Every backend takes the same task list — (policy name, suite index, scenario, seed) — and hands
+each finished episode's record to ``record`` as soon as it arrives, in the order episodes finish;
+the harness writes it to ``episodes.jsonl`` at once, so a run killed on any backend resumes from
+what was recorded.  A record depends only on its task (the seed fixes the episode), so all
+backends give the same records, wall times aside.
+
+=========  ===========================================================================================
+backend    runs the episodes in
+=========  ===========================================================================================
+local      one process (``workers=1``) or a pool of ``workers`` "spawn" processes, each building one
+           env and its policies once
+ray        ``workers`` Ray actors (default: one per CPU of the cluster), each building one env and its
+           policies once; ``address`` joins a running cluster (``ray start --head`` on one machine,
+           ``ray start --address HEAD:6379`` on the others), None starts a local Ray instance for
+           the run.  Every node needs this package installed (``pip install -e ".[distributed]"``).
+=========  ===========================================================================================
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from collections.abc import Callable, Sequence
+
+BACKENDS = ("local", "ray")
+START_METHOD = "spawn"  # the env uses numba and MuJoCo: no fork of a process that may run threads
+
+_WORKER_RUNNER = None  # the episode runner of a local worker process
+
+
+def _init_worker(runner_factory: Callable, args: tuple) -> None:
+    global _WORKER_RUNNER
+    _WORKER_RUNNER = runner_factory(*args)
+
+
+def _run_in_worker(task: tuple) -> dict:
+    return _WORKER_RUNNER(task)
+
+
+def run_local(tasks: Sequence[tuple], record: Callable[[dict], None], runner_factory: Callable, args: tuple,
+              workers: int) -> None:
+    """``runner_factory(*args)`` builds a callable that plays one task; in this process when
+    ``workers`` is 1, else once in each of ``workers`` spawned processes."""
+    if workers == 1 or len(tasks) <= 1:
+        if tasks:
+            runner = runner_factory(*args)
+            for task in tasks:
+                record(runner(task))
+        return
+    context = multiprocessing.get_context(START_METHOD)
+    with context.Pool(min(workers, len(tasks)), initializer=_init_worker, initargs=(runner_factory, args)) as pool:
+        for episode in pool.imap_unordered(_run_in_worker, tasks):
+            record(episode)
+
+
+def run_ray(tasks: Sequence[tuple], record: Callable[[dict], None], runner_factory: Callable, args: tuple,
+            workers: int | None = None, address: str | None = None) -> None:
+    """The same on Ray actors (``ray.util.ActorPool``): one runner per actor, tasks handed to the
+    next free actor, records passed to ``record`` as they finish."""
+    if not tasks:
+        return
+    try:
+        import ray
+        from ray.util import ActorPool
+    except ImportError:
+        raise ValueError("backend 'ray' needs Ray: pip install -e \".[distributed]\"") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(address=address, num_cpus=workers if address is None else None, include_dashboard=False,
+                 log_to_driver=False, configure_logging=False)
+    try:
+        if workers is None:
+            workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        actor_class = ray.remote(num_cpus=1)(_RayRunner)
+        actors = [actor_class.remote(runner_factory, args) for _ in range(min(workers, len(tasks)))]
+        for episode in ActorPool(actors).map_unordered(lambda actor, task: actor.run.remote(task), tasks):
+            record(episode)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+class _RayRunner:
+    """A Ray actor around one episode runner (built once, in the actor's process)."""
+
+    def __init__(self, runner_factory: Callable, args: tuple):
+        self.runner = runner_factory(*args)
+
+    def run(self, task: tuple) -> dict:
+        return self.runner(task)
