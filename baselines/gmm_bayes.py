@@ -3,10 +3,10 @@ recursive Bayes classifier of the fingertip-force deviations with Gaussian-mixtu
 
 Per sample (the env's ``features`` observation, forces divided by ``FORCE_SCALE_N``):
 
-1. Event detection (lines 4-6): Δᴮf_L = |E[ᴮW²] − E[ᴮW¹]| over the 0.05 s window (index 21 of the
-   observation); an event is in progress when it exceeds Δf_th.
+1. Event detection (lines 4-6): Δᴮf_L = |E[ᴮW²] − E[ᴮW¹]| over the 0.05 s window (the observation's
+   ``LOAD_CHANGE``); an event is in progress when it exceeds Δf_th.
 2. Features (lines 7-12): ϑ = (θ_1, φ_1, θ_2, φ_2, θ_3, φ_3), azimuth and elevation of each finger's
-   Δᴱf_j = ᴱf̄_j − E[ᴱW_j] (indices 22-30).
+   Δᴱf_j = ᴱf̄_j − E[ᴱW_j] (``DEVIATION_E``).
 3. Recursive Bayes (line 14, Eq. 4): p(e|ϑ) ∝ p(ϑ|e) p(e) with p(ϑ|pull) and p(ϑ|other) Gaussian
    mixtures (Eq. 3), each posterior the next prior, starting from ½/½.
 4. Release (line 15) when p(pull|ϑ) > th.
@@ -41,10 +41,8 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from handover_gym.observations import FORCE_SCALE_N
+from handover_gym.observations import DEVIATION_E, FORCE_SCALE_N, LOAD_CHANGE
 
-LOAD_CHANGE_INDEX = 21
-DEVIATION_SLICE = slice(22, 31)
 POSTERIOR_FLOOR = 1e-3
 MODEL_FILE = "gmm_bayes.npz"
 
@@ -170,9 +168,9 @@ class GmmBayesPolicy:
         self.p_pull = 0.5  # paper Sec. II-C-2: p(e1) = p(e2) = 1/2
 
     def act(self, observation: np.ndarray) -> int:
-        if observation[LOAD_CHANGE_INDEX] <= self.load_change_threshold:
+        if observation[LOAD_CHANGE] <= self.load_change_threshold:
             return 0  # no event: the posterior is carried unchanged
-        _pull_features_kernel(observation[DEVIATION_SLICE].astype(np.float64), self._theta)
+        _pull_features_kernel(observation[DEVIATION_E].astype(np.float64), self._theta)
         log_pull = self.model.pull.log_likelihood(self._theta)
         log_other = self.model.other.log_likelihood(self._theta)
         if not self.recursive:

@@ -1,17 +1,15 @@
 """Rule baselines: never release, quick release on a load change, and load sharing.
 
-All read the ``features`` observation (forces divided by ``FORCE_SCALE_N``): index 18-20 hold the
-load force ᴮf_L = Σ_j ᴮf_j, index 21 the paper's event statistic Δᴮf_L (Algorithm 1, line 5).
+All read the ``features`` observation (forces divided by ``FORCE_SCALE_N``) through its named
+fields: ``LOAD``, the load force ᴮf_L = Σ_j ᴮf_j, and ``LOAD_CHANGE``, the paper's event statistic
+Δᴮf_L (Algorithm 1, line 5).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from handover_gym.observations import FORCE_SCALE_N
-
-LOAD_SLICE = slice(18, 21)
-LOAD_CHANGE_INDEX = 21
+from handover_gym.observations import FORCE_SCALE_N, LOAD, LOAD_CHANGE
 
 
 class NeverRelease:
@@ -41,7 +39,7 @@ class LoadChangeThreshold:
         """Stateless."""
 
     def act(self, observation: np.ndarray) -> int:
-        return int(observation[LOAD_CHANGE_INDEX] > self.threshold)
+        return int(observation[LOAD_CHANGE] > self.threshold)
 
 
 class LoadShare:
@@ -63,7 +61,7 @@ class LoadShare:
         self.reference, self.below = None, 0
 
     def act(self, observation: np.ndarray) -> int:
-        load = np.asarray(observation[LOAD_SLICE], dtype=float)
+        load = np.asarray(observation[LOAD], dtype=float)
         if self.reference is None:
             self.reference = load.copy()
         share = float(load @ self.reference) / max(float(self.reference @ self.reference), 1e-12)

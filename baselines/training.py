@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.gmm_bayes import DEVIATION_SLICE, LOAD_CHANGE_INDEX, GmmBayesModel, Mixture, pull_features
-from handover_gym.observations import FORCE_SCALE_N
+from baselines.gmm_bayes import GmmBayesModel, Mixture, pull_features
+from handover_gym.observations import DEVIATION_E, FORCE_SCALE_N, LOAD_CHANGE
 
 QUIET_PERCENTILE = 99.5
 MAX_COMPONENTS = 8
@@ -35,8 +35,8 @@ def collect(episodes: int, out_path: Path, seed: int = 0) -> dict:
             obs, _, terminated, truncated, info = env.step(0)
             if terminated or truncated:
                 break
-            load_change.append(float(obs[LOAD_CHANGE_INDEX]) * FORCE_SCALE_N)
-            theta.append(pull_features(obs[DEVIATION_SLICE].astype(float)))
+            load_change.append(float(obs[LOAD_CHANGE]) * FORCE_SCALE_N)
+            theta.append(pull_features(obs[DEVIATION_E].astype(float)))
             label.append(LABEL_PULL if info["pull_in_progress"] else
                          LABEL_OTHER if info["active_events"] else LABEL_QUIET)
     np.savez(out_path, load_change_N=np.array(load_change), theta=np.array(theta), label=np.array(label),

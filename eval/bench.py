@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from handover_gym.observations import DEVIATION_E, FEATURES_DIM, LOAD_CHANGE
 from handover_gym.scenarios import PerturbationEvent
 from handover_gym.session import GraspSession
 
@@ -108,9 +109,9 @@ def run_gmm_bench(repeats: int = 5000) -> dict:
 
     model = load_model()
     policy = GmmBayesPolicy(model)
-    observation = np.zeros(31, dtype=np.float32)
-    observation[21] = 1.0  # an event: Δᴮf_L far above Δf_th
-    observation[22:31] = np.random.default_rng(0).normal(size=9)
+    observation = np.zeros(FEATURES_DIM, dtype=np.float32)
+    observation[LOAD_CHANGE] = 1.0  # an event: Δᴮf_L far above Δf_th
+    observation[DEVIATION_E] = np.random.default_rng(0).normal(size=9)
     decision_s = min(timeit.repeat(lambda: policy.act(observation), number=repeats, repeat=3)) / repeats
     gm = GaussianMixture(n_components=model.pull.n_components, covariance_type="full")
     gm.weights_, gm.means_ = model.pull.weights, model.pull.means

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from handover_gym.objects import ObjectSpec
-from handover_gym.observations import FORCE_SCALE_N
+from handover_gym.observations import F_B, F_E, FORCE_SCALE_N
 from handover_gym.scenarios import PerturbationEvent, Scenario
 
 ROTATION = PerturbationEvent("rotate_cw", start=0.5, duration=1.0, magnitude=0.05)
@@ -32,13 +32,13 @@ def _episode(scenario: Scenario, policy, seed: int = 0) -> dict:
     env = ShadowHandoverEnv()
     obs, info = env.reset(seed=seed, options={"scenario": scenario})
     policy.reset()
-    times, f_E, f_B = [info["time_s"]], [obs[0:9]], [obs[9:18]]
-    reference_B = obs[9:18].reshape(3, 3) * FORCE_SCALE_N
+    times, f_E, f_B = [info["time_s"]], [obs[F_E]], [obs[F_B]]
+    reference_B = obs[F_B].reshape(3, 3) * FORCE_SCALE_N
     while True:
         obs, _, terminated, truncated, info = env.step(policy.act(obs))
         times.append(info["time_s"])
-        f_E.append(obs[0:9])
-        f_B.append(obs[9:18])
+        f_E.append(obs[F_E])
+        f_B.append(obs[F_B])
         if terminated or truncated:
             break
     env.close()

@@ -13,6 +13,14 @@ Three modes, all float32, forces scaled by ``FORCE_SCALE_N`` (so a grasp force o
   ``window`` samples; needs the ``biotac`` force source.
 
 The default window is 5 samples: the paper's Δt = 0.05 s (Sec. II-C-1) at the BioTac's 100 Hz.
+
+**Two equal halves of an odd window.**  Algorithm 1 splits the window W into an older half W¹ and a
+newer half W² and compares their means; for an odd window (the default 5) the halves are the
+oldest and the newest ``window // 2`` samples and the middle sample belongs to neither (W¹ = the
+samples 1-2, W² = the samples 4-5 of 5), so that both means are over the same number of samples and
+a constant load gives Δᴮf_L = 0 whatever the window.
+
+The ``features`` vector's fields are named by the slices below (every reader indexes through them).
 """
 
 from __future__ import annotations
@@ -25,6 +33,15 @@ FORCE_SCALE_N = 5.0
 COUNT_SCALE = 1000.0
 FEATURES_DIM = 31
 DEFAULT_WINDOW = 5  # paper Sec. II-C-1: Δt = 0.05 s, at 100 Hz
+
+# the fields of the ``features`` vector (FEATURES_DIM = 31), each finger's 3 components in a row
+F_E = slice(0, 9)  # ᴱf_j: latest force per finger, BioTac frame E
+F_B = slice(9, 18)  # ᴮf_j: latest force per finger, palm frame B
+LOAD = slice(18, 21)  # ᴮf_L = Σ_j ᴮf_j (latest sample)
+LOAD_CHANGE = 21  # Δᴮf_L = |E[ᴮW²] − E[ᴮW¹]| (Algorithm 1, line 5); a scalar index
+DEVIATION_E = slice(22, 31)  # Δᴱf_j = ᴱf̄_j − E[ᴱW_j] (Algorithm 1, line 7)
+# the same as plain ints, which numba compiles as constants (it cannot read a global slice)
+_F_E0, _F_B0, _LOAD0, _DEVIATION_E0 = F_E.start, F_B.start, LOAD.start, DEVIATION_E.start
 
 
 def observation_shape(mode: str, window: int) -> tuple[int, ...]:
@@ -41,28 +58,28 @@ def observation_shape(mode: str, window: int) -> tuple[int, ...]:
 def _features_kernel(forces_window, reference_E, scale, out):
     """The ``features`` vector (see the module docstring) of a window (w, 18) into ``out`` (31,)."""
     w = forces_window.shape[0]
-    half = w // 2
+    half = w // 2  # the halves W¹, W² (the middle sample of an odd window is in neither)
     for k in range(9):  # latest ᴱf, then latest ᴮf
-        out[k] = forces_window[w - 1, 9 + k] / scale
-        out[9 + k] = forces_window[w - 1, k] / scale
+        out[_F_E0 + k] = forces_window[w - 1, 9 + k] / scale
+        out[_F_B0 + k] = forces_window[w - 1, k] / scale
     change_sq = 0.0
     for axis in range(3):
         newer = older = 0.0
         for t in range(w):
             load = forces_window[t, axis] + forces_window[t, 3 + axis] + forces_window[t, 6 + axis]
             if t == w - 1:
-                out[18 + axis] = load / scale
+                out[_LOAD0 + axis] = load / scale
             if t >= w - half:
                 newer += load
             if t < half:
                 older += load
         change_sq += (newer / half - older / half) ** 2
-    out[21] = np.sqrt(change_sq) / scale
+    out[LOAD_CHANGE] = np.sqrt(change_sq) / scale
     for k in range(9):
         total = 0.0
         for t in range(w):
             total += forces_window[t, 9 + k]
-        out[22 + k] = (reference_E[k] - total / w) / scale
+        out[_DEVIATION_E0 + k] = (reference_E[k] - total / w) / scale
 
 
 class ObservationBuilder:

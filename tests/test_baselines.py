@@ -7,7 +7,7 @@ import pytest
 
 from baselines import BASELINES, make_baseline
 from baselines.gmm_bayes import GmmBayesPolicy, Mixture, load_model, pull_features
-from handover_gym.observations import FORCE_SCALE_N
+from handover_gym.observations import DEVIATION_E, FEATURES_DIM, FORCE_SCALE_N, LOAD, LOAD_CHANGE
 
 
 def test_mixture_from_parameters_equals_scikit_learn_to_1e_9():
@@ -39,9 +39,9 @@ def test_features_use_atan2_over_the_full_circle():
 
 
 def _event_observation(deviation, load_change_N=1.0):
-    obs = np.zeros(31, dtype=np.float32)
-    obs[21] = load_change_N / FORCE_SCALE_N
-    obs[22:31] = np.asarray(deviation) / FORCE_SCALE_N
+    obs = np.zeros(FEATURES_DIM, dtype=np.float32)
+    obs[LOAD_CHANGE] = load_change_N / FORCE_SCALE_N
+    obs[DEVIATION_E] = np.asarray(deviation) / FORCE_SCALE_N
     return obs
 
 
@@ -49,7 +49,7 @@ def test_recursive_posterior_accumulates_and_never_locks():
     model = load_model()
     policy = GmmBayesPolicy(model.with_thresholds(posterior=0.99))
     policy.reset()
-    assert policy.act(np.zeros(31, dtype=np.float32)) == 0 and policy.p_pull == 0.5  # no event: unchanged
+    assert policy.act(np.zeros(FEATURES_DIM, dtype=np.float32)) == 0 and policy.p_pull == 0.5  # no event: unchanged
     pull_like = model.pull.means[np.argmax(model.pull.weights)]
     other_like = model.other.means[np.argmax(model.other.weights)]
     # a direction that ϑ maps back to the mixture means is hard to build; drive the posterior with
@@ -77,10 +77,10 @@ def test_rules():
     assert threshold.act(_event_observation(np.zeros(9), load_change_N=0.6)) == 1
     share = make_baseline("load-share@0.5")
     share.reset()
-    settled = np.zeros(31, dtype=np.float32)
-    settled[18:21] = (0.0, 0.0, 0.16)  # the weight, carried by the hand
+    settled = np.zeros(FEATURES_DIM, dtype=np.float32)
+    settled[LOAD] = (0.0, 0.0, 0.16)  # the weight, carried by the hand
     lifted = settled.copy()
-    lifted[18:21] = (0.0, 0.0, 0.04)  # the receiver carries three quarters of it
+    lifted[LOAD] = (0.0, 0.0, 0.04)  # the receiver carries three quarters of it
     assert share.act(settled) == 0
     assert [share.act(lifted) for _ in range(3)] == [0, 0, 1]
     assert make_baseline("never").act(lifted) == 0

@@ -3,27 +3,50 @@
 import numpy as np
 import pytest
 
-from handover_gym.observations import FORCE_SCALE_N, ObservationBuilder
+from handover_gym.observations import (DEFAULT_WINDOW, DEVIATION_E, F_B, F_E, FEATURES_DIM, FORCE_SCALE_N, LOAD, LOAD_CHANGE,
+                                       ObservationBuilder)
 
 
-def test_features_are_the_papers_signals():
+@pytest.mark.parametrize("window", [DEFAULT_WINDOW, 6])
+def test_features_are_the_papers_signals(window):
     rng = np.random.default_rng(0)
-    builder = ObservationBuilder("features", window=6)
+    builder = ObservationBuilder("features", window=window)
     f_B, f_E = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
     builder.reset(f_B, f_E, None)
-    history_B, history_E = [f_B] * 6, [f_E] * 6
+    history_B, history_E = [f_B] * window, [f_E] * window
     for _ in range(9):
         f_B, f_E = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
         builder.push(f_B, f_E, None)
         history_B, history_E = history_B[1:] + [f_B], history_E[1:] + [f_E]
     obs = builder.observation()
     load = np.array([b.sum(axis=0) for b in history_B])  # ᴮf_L = Σ_j ᴮf_j per sample
-    expected = np.concatenate([
-        history_E[-1].ravel(), history_B[-1].ravel(), load[-1],
-        [np.linalg.norm(load[3:].mean(axis=0) - load[:3].mean(axis=0))],  # |E[W²] - E[W¹]|
-        (builder.reference_E - np.mean(history_E, axis=0)).ravel(),  # ᴱf̄ - E[ᴱW]
-    ]) / FORCE_SCALE_N
-    np.testing.assert_allclose(obs, expected.astype(np.float32), rtol=1e-6, atol=1e-7)
+    half = window // 2  # W¹ the oldest, W² the newest half; for 5 the middle sample is in neither
+    expected = [
+        (F_E, history_E[-1].ravel()), (F_B, history_B[-1].ravel()), (LOAD, load[-1]),
+        (LOAD_CHANGE, np.linalg.norm(load[-half:].mean(axis=0) - load[:half].mean(axis=0))),  # |E[W²] - E[W¹]|
+        (DEVIATION_E, (builder.reference_E - np.mean(history_E, axis=0)).ravel()),  # ᴱf̄ - E[ᴱW]
+    ]
+    covered = np.concatenate([np.arange(FEATURES_DIM)[field].ravel() for field, _ in expected])
+    np.testing.assert_array_equal(np.sort(covered), np.arange(FEATURES_DIM))  # the fields tile the vector
+    for field, value in expected:
+        np.testing.assert_allclose(obs[field], (np.asarray(value) / FORCE_SCALE_N).astype(np.float32),
+                                   rtol=1e-6, atol=1e-7, err_msg=str(field))
+
+
+def test_the_middle_sample_of_the_default_window_is_in_neither_half():
+    """Window 5: a load step in the middle sample alone leaves Δᴮf_L at 0 (W¹ = samples 1-2,
+    W² = samples 4-5); the same step in the newest sample shows as the step over FORCE_SCALE_N."""
+    zero, step = np.zeros((3, 3)), np.zeros((3, 3))
+    step[0, 2] = 1.0  # 1 N along z on the thumb
+    builder = ObservationBuilder("features", window=DEFAULT_WINDOW)
+    builder.reset(zero, zero, None)
+    for f_B in (step, zero, zero):  # the step is now the middle (third) sample of five
+        builder.push(f_B, zero, None)
+    assert builder.observation()[LOAD_CHANGE] == 0.0
+    builder.reset(zero, zero, None)
+    for f_B in (zero, zero, zero, step, step):  # W¹ = (zero, zero), the middle zero, W² = (step, step)
+        builder.push(f_B, zero, None)
+    assert builder.observation()[LOAD_CHANGE] == pytest.approx(1.0 / FORCE_SCALE_N)
 
 
 def test_forces_window_is_oldest_first():
