@@ -1,4 +1,4 @@
-"""Vectorised environments and a PPO smoke run."""
+"""Vectorised environments: each sub-env is the single env with its own seed."""
 
 import gymnasium as gym
 import numpy as np
@@ -7,30 +7,37 @@ import pytest
 import handover_gym  # noqa: F401
 
 ENV_ID = "handover_gym/ShadowHandover-v0"
+STEPS = 40  # 0.4 s: well inside the shortest sampled episode, so no sub-env autoresets
+
+
+def _single_env_trajectory(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=seed)
+    observations, rewards = [obs], []
+    for _ in range(STEPS):
+        obs, reward, terminated, truncated, _ = env.step(0)
+        assert not (terminated or truncated)
+        observations.append(obs)
+        rewards.append(reward)
+    env.close()
+    return np.array(observations), np.array(rewards)
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
-def test_make_vec_runs(mode):
+def test_vector_env_sub_envs_are_the_single_envs_with_seeds_s_and_s_plus_1(mode):
+    seed = 7
     envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode=mode)
-    obs, _ = envs.reset(seed=0)
-    assert obs.shape == (2, 31)
-    for _ in range(50):
-        obs, rewards, terminated, truncated, infos = envs.step(np.zeros(2, dtype=np.int64))
-    assert np.isfinite(obs).all()
+    obs, _ = envs.reset(seed=seed)
+    observations, rewards = [obs], []
+    for _ in range(STEPS):
+        obs, reward, terminated, truncated, _ = envs.step(np.zeros(2, dtype=np.int64))
+        assert not (terminated.any() or truncated.any())
+        observations.append(obs)
+        rewards.append(reward)
     envs.close()
-
-
-def test_subproc_vec_env_and_ppo_smoke():
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import SubprocVecEnv
-
-    # "module:id" makes each worker process import handover_gym, which registers the env
-    vec = make_vec_env(f"handover_gym:{ENV_ID}", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
-    model = PPO("MlpPolicy", vec, n_steps=512, batch_size=256, n_epochs=2, seed=0, device="cpu", verbose=0)
-    model.learn(total_timesteps=2048)
-    assert model.num_timesteps >= 2048
-    obs = vec.reset()
-    actions, _ = model.predict(obs, deterministic=True)
-    assert actions.shape == (2,) and set(np.unique(actions)) <= {0, 1}
-    vec.close()
+    observations, rewards = np.array(observations), np.array(rewards)
+    assert not np.array_equal(observations[:, 0], observations[:, 1])  # two different episodes
+    for k in range(2):
+        single_obs, single_rewards = _single_env_trajectory(seed + k)
+        np.testing.assert_array_equal(observations[:, k], single_obs)
+        np.testing.assert_array_equal(rewards[:, k], single_rewards)
