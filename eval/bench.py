@@ -16,8 +16,9 @@ same substeps on the same states:
 ``world_over_physics_oracle`` is the same ratio with the ground-truth force source instead of the
 BioTac (the inner loop without the sensor model).
 
-Each figure is the best of ``ROUNDS`` rounds (the usual estimator of a cost when other work on the
-machine can only slow it down).
+The figures come from the fastest of ``ROUNDS`` rounds (the usual estimator of a cost when other
+work on the machine can only slow it down), all from that one round: a ratio of minima taken from
+different rounds would divide times that were never measured together.
 """
 
 from __future__ import annotations
@@ -71,13 +72,13 @@ def _time_round(session: GraspSession, state: np.ndarray) -> tuple[float, float,
 
 
 def _run_rounds(force_source: str, seed: int) -> tuple[GraspSession, float, float, float]:
-    """(session, best loop s, best mj_step s, best sensor s) over ``ROUNDS`` rounds."""
+    """(session, loop s, mj_step s, sensor s) of the fastest (smallest loop time) of ``ROUNDS`` rounds."""
     session = GraspSession(force_source=force_source)
     session.force_source = _TimedForceSource(session.force_source)
     session.reset(np.random.default_rng(seed), BENCH_EVENTS)
     state = session.world.get_state()
-    rounds = [_time_round(session, state) for _ in range(ROUNDS)]
-    return session, min(r[0] for r in rounds), min(r[1] for r in rounds), min(r[2] for r in rounds)
+    fastest = min((_time_round(session, state) for _ in range(ROUNDS)), key=lambda r: r[0])
+    return (session, *fastest)
 
 
 def run_bench(seed: int = 0) -> dict:
@@ -174,6 +175,7 @@ def run_env_bench(seed: int = 0) -> dict:
     reset_s = (time.perf_counter() - start) / 20
     env.prefill_grasp_bank()
     env.reset(seed=seed)
+    # the env has no public physics clock: the benchmark reads its per-object sessions' worlds
     sessions = list(env._sessions.values())
     physics_before = sum(s.world.physics_time_s for s in sessions)
     start = time.perf_counter()

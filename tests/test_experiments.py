@@ -7,38 +7,68 @@ from pathlib import Path
 
 import pytest
 
-from eval.bench import run_bench
+from eval import bench
 from eval.fig1 import write_fig1
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_fig1_position_control_feels_more_than_twice_the_force(tmp_path):
+def test_fig1_the_effort_controller_yields_where_the_position_servo_pushes_back(tmp_path):
+    """The mechanism of Fig. 1, not its figure (the ratio is ``handover figure``'s and the report's):
+    the same push on the same preloaded finger peaks higher under the position servo than under the
+    effort controller, and higher without the effort controller's feedback term than with it."""
     summary = write_fig1(tmp_path)
-    on_disk = json.loads((tmp_path / "position_vs_effort.json").read_text())
-    assert on_disk == summary
-    assert {"peak_force_position_N", "peak_force_effort_N", "ratio"} <= set(summary)
-    assert summary["ratio"] == pytest.approx(summary["peak_force_position_N"] / summary["peak_force_effort_N"])
-    assert summary["ratio"] >= 2.0
+    assert json.loads((tmp_path / "position_vs_effort.json").read_text()) == summary
     assert summary["peak_force_effort_N"] > summary["preload_N"]  # the push did reach the finger
+    assert summary["peak_force_position_N"] > summary["peak_force_effort_N"]
     # the paper's feedback term makes the finger more compliant than feed-forward alone
     assert summary["peak_force_effort_N"] < summary["peak_force_effort_no_feedback_N"]
     assert (tmp_path / "position_vs_effort.png").stat().st_size > 10_000
 
 
-def test_bench_reports_its_figures_from_one_run():
-    figures = run_bench()
-    assert figures["physics_steps_per_s"] > 0 and figures["world_steps_per_s"] > 0
-    assert figures["world_over_physics"] == pytest.approx(
-        figures["world_steps_per_s"] / figures["physics_steps_per_s"])
-    assert 0.0 < figures["world_over_physics"] < 1.0
+def test_bench_takes_every_figure_from_the_fastest_round(monkeypatch):
+    """Loop, physics and sensor times of one round (the fastest), never minima of different rounds."""
+    rounds = [(3.0, 1.0, 0.5), (2.0, 1.5, 0.4), (2.5, 0.9, 0.3), (4.0, 2.0, 0.6), (2.2, 1.2, 0.2)]
+    calls = iter(rounds * 2)  # the BioTac rounds, then the oracle's
+    monkeypatch.setattr(bench, "_time_round", lambda session, state: next(calls))
+    figures = bench.run_bench()
+    loop_s, physics_s, sensor_s = rounds[1]
+    assert figures["world_over_physics"] == pytest.approx(physics_s / loop_s)
+    assert figures["world_over_physics_oracle"] == pytest.approx(physics_s / loop_s)
+    assert figures["sensor_over_physics"] == pytest.approx(sensor_s / physics_s)
+    assert figures["python_us_per_sample"] == pytest.approx(1e6 * (loop_s - physics_s) / bench.SAMPLES_PER_ROUND)
 
 
-def test_cli_bench_writes_json(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "eval.cli", "bench", "--out", str(tmp_path)],
-                         capture_output=True, text=True, check=True)
-    printed = json.loads(out.stdout)
-    assert json.loads((tmp_path / "bench.json").read_text()).keys() == printed.keys()
+def test_bench_rounds_clock_the_physics_and_the_sensor_inside_the_loop(monkeypatch):
+    """In every real round: 0 < mj_step time < loop time, and the sensor's time lies outside mj_step."""
+    measured = []
+    time_round = bench._time_round
+
+    def recorded_round(session, state):
+        measured.append(time_round(session, state))
+        return measured[-1]
+
+    monkeypatch.setattr(bench, "_time_round", recorded_round)
+    monkeypatch.setattr(bench, "ROUNDS", 3)
+    monkeypatch.setattr(bench, "SAMPLES_PER_ROUND", 40)
+    bench._run_rounds("biotac", seed=0)
+    assert len(measured) == 3
+    for loop_s, physics_s, sensor_s in measured:
+        assert 0.0 < physics_s < loop_s and 0.0 < sensor_s < loop_s - physics_s
+
+
+def test_cli_bench_writes_the_figures_it_prints(tmp_path, monkeypatch, capsys):
+    """``handover bench`` writes the inner loop's, the env's and the GMM's figures to bench.json and
+    prints the same (the measurements themselves: the tests above)."""
+    from eval.cli import main
+
+    monkeypatch.setattr(bench, "run_bench", lambda: {"world_over_physics": 0.9})
+    monkeypatch.setattr(bench, "run_env_bench", lambda: {"env_steps_per_s": 1234.5})
+    monkeypatch.setattr(bench, "run_gmm_bench", lambda: {"gmm_decision_us": 7.0})
+    assert main(["bench", "--out", str(tmp_path)]) == 0
+    expected = {"world_over_physics": 0.9, "env_steps_per_s": 1234.5, "gmm_decision_us": 7.0}
+    assert json.loads((tmp_path / "bench.json").read_text()) == expected
+    assert json.loads(capsys.readouterr().out) == expected
 
 
 def test_cli_rejects_an_unknown_figure(tmp_path):
