@@ -38,13 +38,23 @@ def test_eval_command_on_a_suite_file(tmp_path):
     assert "gmm-bayes" in (out / "summary.md").read_text()
 
 
-def test_collect_and_fit_produce_a_model(tmp_path):
+def test_collect_and_fit_give_a_detector_and_mixtures_that_tell_pulls_from_other_events(tmp_path):
+    """Δf_th fires on pulls over ten times as often as on quiet-time noise, and on the detected samples the
+    pull mixture explains pulls better than the other mixture does, and the other way round."""
     from baselines.gmm_bayes import GmmBayesModel
-    from baselines.training import collect, fit
+    from baselines.training import LABEL_PULL, LABEL_QUIET, collect, fit
 
     counts = collect(12, tmp_path / "data.npz", seed=5)
     assert counts["samples"] > 500 and counts["pull"] > 0 and counts["quiet"] > 0
     report = fit(tmp_path / "data.npz", tmp_path / "model.npz")
     model = GmmBayesModel.load(tmp_path / "model.npz")
-    assert model.pull.n_components == report["k_pull"] and 1 <= report["k_other"] <= 8
-    assert report["load_change_threshold_N"] > 0
+    assert model.load_change_threshold_N == report["load_change_threshold_N"] > 0
+    with np.load(tmp_path / "data.npz") as data:
+        load_change, theta, label = data["load_change_N"], data["theta"], data["label"]
+    detected = load_change > model.load_change_threshold_N
+    quiet_rate = detected[label == LABEL_QUIET].mean()
+    assert quiet_rate <= 0.01  # Δf_th: the 99.5th percentile of quiet time
+    assert detected[label == LABEL_PULL].mean() > 10 * quiet_rate
+    log_ratio = np.array([model.pull.log_likelihood(x) - model.other.log_likelihood(x) for x in theta])
+    assert np.median(log_ratio[detected & (label == LABEL_PULL)]) > 0
+    assert np.median(log_ratio[detected & (label != LABEL_PULL)]) < 0
