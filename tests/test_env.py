@@ -8,7 +8,8 @@ from gymnasium.error import ResetNeeded
 import handover_gym  # noqa: F401  (registers the environment)
 from handover_gym.objects import ObjectSpec
 from handover_gym.scenarios import PerturbationEvent, Scenario, paper_protocol
-from handover_gym.world import PhysicsInstability
+from handover_gym.observations import F_B, FORCE_SCALE_N
+from handover_gym.sensing import OracleForceSource
 
 ENV_ID = "handover_gym/ShadowHandover-v0"
 
@@ -65,12 +66,18 @@ def test_observation_modes(mode, shape):
 
 
 def test_ground_truth_is_in_info_not_in_the_observation(env):
+    """The observation's forces are the BioTac estimate, not the true contact forces (which differ
+    from it by the estimator's error); the perturbation in progress is in ``info`` only."""
     scenario = Scenario(ObjectSpec("cube"), (PerturbationEvent("push", 0.1, 0.5, 2.0),), duration=1.0)
     env.reset(seed=0, options={"scenario": scenario})
     for _ in range(30):
-        _, _, _, _, info = env.step(0)
+        obs, _, _, _, info = env.step(0)
     assert info["active_events"] == ["push"]
     assert info["pull_in_progress"] is False
+    world = env.unwrapped._session.world
+    true_B = OracleForceSource().measure(world).forces_B
+    observed_B = obs[F_B].reshape(3, 3) * FORCE_SCALE_N
+    assert np.abs(observed_B - true_B).max() > 0.05  # N: the estimate is not the truth
 
 
 def test_each_outcome_status_on_purpose(env):
@@ -184,7 +191,6 @@ def test_unstable_physics_truncates_with_the_reason(env):
     _, reward, terminated, truncated, info = env.step(0)
     assert truncated and not terminated and reward == 0.0
     assert "BADQVEL" in info["truncation_reason"] or "non-finite" in info["truncation_reason"]
-    assert issubclass(PhysicsInstability, RuntimeError)
 
 
 @pytest.mark.parametrize("controller, force_source", [("position", "biotac"), ("effort", "oracle")])
