@@ -7,8 +7,8 @@ from gymnasium.error import ResetNeeded
 
 import handover_gym  # noqa: F401  (registers the environment)
 from handover_gym.objects import ObjectSpec
-from handover_gym.scenarios import PerturbationEvent, Scenario, paper_protocol
-from handover_gym.observations import F_B, FORCE_SCALE_N
+from handover_gym.scenarios import PerturbationEvent, Scenario, SensorSpec, paper_protocol
+from handover_gym.observations import F_B, F_E, FORCE_SCALE_N
 from handover_gym.sensing import OracleForceSource
 
 ENV_ID = "handover_gym/ShadowHandover-v0"
@@ -107,6 +107,35 @@ def test_each_outcome_status_on_purpose(env):
     assert all(r == 0.0 for r in rewards[:-1])
 
 
+def test_the_scenarios_sensor_drift_reaches_the_observation(env):
+    """With the white noise off, the same episode drifts away from its drift-free twin, and five
+    times the drift (the ``noise-stress`` suite's) drifts further than the default."""
+
+    def forces_E(drift_scale):
+        scenario = Scenario(ObjectSpec("cube"), (), SensorSpec(noise_scale=0.0, drift_scale=drift_scale), duration=1.0)
+        observations, _, _ = run(env, scenario)
+        return observations[:, F_E] * FORCE_SCALE_N
+
+    no_drift = forces_E(0.0)
+    np.testing.assert_array_equal(forces_E(0.0), no_drift)  # with neither noise nor drift: repeatable
+    drift_1, drift_5 = (np.abs(forces_E(d) - no_drift).max() for d in (1.0, 5.0))
+    assert 0.0 < drift_1 < drift_5
+
+
+def test_reward_and_patience_arguments():
+    reward = {"held": 0.25, "missed_handover": -3.0, "handover": 2.0, "latency_cost_per_s": 1.0}
+    env = gym.make(ENV_ID, reward=reward, patience_s=0.5)
+    _, rewards, info = run(env, with_pull(pull_start=1.0, duration=3.5))
+    assert info["outcome"]["status"] == "missed_handover"
+    assert info["outcome"]["time_s"] == pytest.approx(1.0 + 0.5, abs=0.011)  # pull onset + patience_s
+    assert rewards[-1] == -3.0
+    _, rewards, info = run(env, with_pull(), release_at_s=1.3)
+    assert info["outcome"]["status"] == "handover"
+    assert rewards[-1] == pytest.approx(2.0 - 1.0 * info["outcome"]["latency_s"])
+    _, rewards, _ = run(env, quiet(duration=1.0))
+    assert rewards[-1] == 0.25
+
+
 def test_over_force_ends_the_episode():
     env = gym.make(ENV_ID, force_limit_N=2.5)
     _, _, info = run(env, with_pull())
@@ -200,18 +229,21 @@ def test_other_controllers_and_force_sources_run(controller, force_source):
     assert info["outcome"]["status"] == "handover"
 
 
-def test_video_command_writes_a_clip(tmp_path):
+def test_video_command_writes_a_clip_releasing_at_the_given_time(tmp_path):
     import json
     import subprocess
     import sys
 
     import imageio.v2 as imageio
 
-    scenario = tmp_path / "quiet.json"
-    scenario.write_text(json.dumps(quiet(duration=0.6).to_dict()))
+    scenario = tmp_path / "pull.json"
+    scenario.write_text(json.dumps(with_pull(pull_start=0.2, duration=1.2).to_dict()))
     out = subprocess.run([sys.executable, "-m", "eval.cli", "video", "--scenario", str(scenario),
-                          "--out", str(tmp_path / "clip.mp4")], capture_output=True, text=True, check=True)
-    assert json.loads(out.stdout)["outcome"]["status"] == "held"
+                          "--out", str(tmp_path / "clip.mp4"), "--release-at", "0.5"],
+                         capture_output=True, text=True, check=True)
+    outcome = json.loads(out.stdout)["outcome"]
+    assert outcome["status"] == "handover"
+    assert outcome["release_time_s"] == pytest.approx(0.5, abs=0.011)  # the first sample at or after 0.5 s
     reader = imageio.get_reader(str(tmp_path / "clip.mp4"))
     frames = [frame for _, frame in zip(range(1000), reader)]
     reader.close()

@@ -46,7 +46,9 @@ def test_shipped_suites_regenerate_bit_for_bit(name):
 def test_suite_shapes_and_noise():
     assert {s.object.shape for s in load_suite("holdout-objects")} == {"sphere", "bar"}
     assert {s.object.shape for s in load_suite("validation")} <= {"cube", "cylinder", "prism"}
-    assert all(s.sensor.noise_scale == 5.0 for s in load_suite("noise-stress"))
+    stressed = load_suite("noise-stress")
+    assert all(s.sensor.noise_scale == 5.0 and s.sensor.drift_scale == 5.0 for s in stressed)
+    assert all(s.sensor.drift_scale == 1.0 for s in load_suite("validation"))
 
 
 def test_any_json_file_of_scenarios_is_a_suite(tmp_path):
