@@ -1,10 +1,11 @@
-"""The main job's report: what the paper experiment gives today, as Markdown with its figures.
+"""The main job's report (``handover paper``): the paper experiment, as Markdown with its figures.
 
-Until the evaluation harness exists, the paper experiment is Fig. 1 (position versus effort
-control), the holding experiment of Sec. III-A (each paper object held by the effort controller,
-fed by the BioTac estimate, through each non-pull perturbation type) and the BioTac estimator's
-errors (Sec. II-B).  The report lists the measured figures; nothing in it is
-typed by hand.
+In order: the release experiment of Sec. III-B (GMM–Bayes, its maximum-likelihood variant and the
+rule baselines on the ``paper`` suite, through the evaluation harness), Figs. 3 and 5 (rotation;
+rotation then pull), Fig. 1 (position versus effort control), the holding experiment of Sec. III-A
+(each paper object held by the effort controller, fed by the BioTac estimate, through each non-pull
+perturbation type) and the BioTac estimator's errors (Sec. II-B).  Every figure in the report is one
+these experiments return; nothing in it is typed by hand.
 """
 
 from __future__ import annotations
