@@ -92,6 +92,21 @@ def test_unknown_policy_is_rejected(name):
         make_baseline(name)
 
 
+@pytest.mark.parametrize("name", ["gmm-bayes@", "gmm-bayes@nan", "gmm-bayes@1e400", "gmm-bayes@2", "gmm-bayes@-1",
+                                  "gmm-ml@1", "threshold@inf", "threshold@-5", "threshold@1_0", "threshold@0_5", "threshold@ 1",
+                                  "load-share@1e9", "load-share@0"])
+def test_parameter_outside_its_range_is_rejected_naming_the_range(name):
+    with pytest.raises(ValueError, match=r"must be .*a number in \(") as err:
+        make_baseline(name)
+    assert repr(name) in str(err.value)
+
+
+@pytest.mark.parametrize("name, attribute, value", [("threshold@9.5", "threshold", 9.5 / FORCE_SCALE_N),
+                                                    ("load-share@0.01", "fraction", 0.01)])
+def test_parameter_inside_its_range_is_used(name, attribute, value):
+    assert getattr(make_baseline(name), attribute) == pytest.approx(value)
+
+
 def test_every_listed_policy_builds():
     assert [make_baseline(n).name for n in BASELINES] == list(BASELINES)
 
