@@ -6,7 +6,9 @@
 file               content
 =================  ==============================================================================
 run.json           what the run is (suite size and checksum, policy names, seed, env kwargs);
-                   written first, checked on resume
+                   written first (atomically), checked on resume
+run.lock           held (``filelock``) while a run plays into the directory: a second run at
+                   the same time is refused, naming the holder written in run.lock.holder
 episodes.jsonl     one JSON record per finished episode (``run_episode``), appended and flushed
                    as each episode ends, in the order they finish
 summary.json       per policy: outcome rates with Wilson 95 % intervals, latency, peak force
@@ -16,6 +18,8 @@ summary.md         the same as a Markdown table, one row per policy
 Episode ``i`` of the suite is played with seed ``seed + i`` by every policy, so all policies face
 the same episodes (same grasp, same sensor noise).  An interrupted run is resumed by calling
 ``evaluate`` again with the same arguments: finished episodes are read back, not replayed.
+Every record read back is checked (``_check_record``): a line that is not a complete record of
+this run's episode is dropped from ``episodes.jsonl`` and its episode played again.
 """
 
 from __future__ import annotations
@@ -25,11 +29,16 @@ import hashlib
 import io
 import json
 import multiprocessing
+import os
+import socket
 import time
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from filelock import FileLock, Timeout
 from scipy.stats import binomtest
 from tqdm import tqdm
 
@@ -45,6 +54,24 @@ CONFIDENCE_LEVEL = 0.95
 START_METHOD = "spawn"  # the env uses numba and MuJoCo: no fork of a process that may run threads
 
 RUN_FILE, EPISODES_FILE, SUMMARY_FILE, SUMMARY_MD_FILE = "run.json", "episodes.jsonl", "summary.json", "summary.md"
+LOCK_FILE, LOCK_HOLDER_FILE = "run.lock", "run.lock.holder"
+RECORD_KEYS = ("index", "policy", "seed", "scenario", "has_pull", "status", *OUTCOME_FIGURES,
+               "truncation_reason", "steps", "wall_s")  # the keys of a ``run_episode`` record
+
+
+class RunDirectoryInUse(OSError):
+    """Another run holds the output directory's lock."""
+
+
+def available_cores() -> int:
+    """The CPU cores this process may run on (its affinity mask)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def worker_processes(requested: int, tasks: int) -> int:
+    """How many worker processes play ``tasks`` episodes: ``requested``, capped at the cores
+    available (each process holds an env of about 200 MB and keeps one core busy) and at ``tasks``."""
+    return max(1, min(requested, available_cores(), tasks))
 
 
 def run_episode(env: ShadowHandoverEnv, policy, scenario: Scenario, seed: int, index: int | None = None) -> dict:
@@ -121,38 +148,97 @@ def _run_description(scenarios: list[Scenario], policy_names: list[str], seed: i
             "policies": list(policy_names), "seed": seed, "env_kwargs": env_kwargs}
 
 
-def _read_finished(path: Path, run: dict) -> dict[tuple[str, int], dict]:
+def _write_atomically(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename: a reader (or a run killed
+    half-way) sees the old content or the new one, never a part."""
+    partial = path.with_name(path.name + ".partial")
+    with partial.open("wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(partial, path)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_record(record, run: dict, scenario_dicts: list[dict]) -> tuple[str, int] | None:
+    """The (policy, index) of a complete ``run_episode`` record of this run, None for anything
+    else that is not a record (a number, a dict lacking keys or with values of the wrong type:
+    written by hand or cut short).  A complete record of another run's episode raises ValueError."""
+    if not isinstance(record, dict) or not set(RECORD_KEYS) <= record.keys():
+        return None
+    truncated = record["status"] == TRUNCATED
+    if (record["status"] not in RATE_STATUSES or not isinstance(record["has_pull"], bool)
+            or not isinstance(record["index"], int) or isinstance(record["index"], bool)
+            or not _is_number(record["time_s"])
+            or not (truncated or _is_number(record["peak_force_N"]))
+            or not (record["status"] != "handover" or _is_number(record["latency_s"]))):
+        return None
+    key = (record["policy"], record["index"])
+    if (key[0] not in run["policies"] or key[1] not in range(run["suite_size"])
+            or record["seed"] != run["seed"] + key[1] or record["scenario"] != scenario_dicts[key[1]]):
+        raise ValueError(f"episode {key} (seed {record['seed']}) is not part of this run")
+    return key
+
+
+def _read_finished(path: Path, run: dict, scenario_dicts: list[dict]) -> dict[tuple[str, int], dict]:
     """The records already in ``episodes.jsonl``, keyed by (policy, index).
 
-    A last line that is not valid JSON (cut short by an interrupted run) is removed from the file,
-    and a missing final newline is added, so that appending goes on cleanly.  Any other bad line,
-    a record outside the run or a repeated (policy, index) raises ValueError.
+    A line that is not a complete record of this run (``_check_record``: a last line cut short by
+    an interrupted run, a line written by hand) is dropped from the file, with a warning, so that
+    its episode is played again; a missing final newline is added.  A record of another run's
+    episode or a repeated (policy, index) raises ValueError.
     """
     if not path.exists():
         return {}
     content = path.read_bytes()
     lines = io.BytesIO(content).readlines()
-    finished, good_bytes = {}, 0
+    finished, good_lines, dropped = {}, [], []
     for number, line in enumerate(lines, 1):
         try:
             record = json.loads(line)
-        except ValueError:
-            if number == len(lines):
-                break
-            raise ValueError(f"{path}, line {number}: not a JSON record") from None
-        key = (record.get("policy"), record.get("index"))
-        if key[0] not in run["policies"] or key[1] not in range(run["suite_size"]):
-            raise ValueError(f"{path}, line {number}: episode {key} is not part of this run")
+        except ValueError:  # not JSON, or not UTF-8
+            record = None
+        try:
+            key = _check_record(record, run, scenario_dicts)
+        except ValueError as err:
+            raise ValueError(f"{path}, line {number}: {err}") from None
+        if key is None:
+            if record is not None or number < len(lines):  # not the usual last line cut short
+                dropped.append(number)
+            continue
         if key in finished:
             raise ValueError(f"{path}, line {number}: episode {key} is recorded twice")
         finished[key] = record
-        good_bytes += len(line)
-    with path.open("r+b") as f:
-        f.truncate(good_bytes)
-        if good_bytes and not content[:good_bytes].endswith(b"\n"):
-            f.seek(good_bytes)
-            f.write(b"\n")
+        good_lines.append(line if line.endswith(b"\n") else line + b"\n")
+    if dropped:
+        warnings.warn(f"{path}: line(s) {dropped} are not complete episode records; their episodes are played again")
+    kept = b"".join(good_lines)
+    if kept != content:
+        _write_atomically(path, kept)
     return finished
+
+
+@contextmanager
+def _run_lock(out_dir: Path):
+    """Hold ``out_dir/run.lock`` (an OS lock through ``filelock``, released even if the process is
+    killed) for the duration; raise RunDirectoryInUse naming the holder if another run has it."""
+    lock = FileLock(out_dir / LOCK_FILE, timeout=0)
+    holder_path = out_dir / LOCK_HOLDER_FILE
+    try:
+        lock.acquire()
+    except Timeout:
+        holder = holder_path.read_text().strip() if holder_path.exists() else "an unknown process"
+        raise RunDirectoryInUse(f"{out_dir} is in use by another run ({holder}); wait for it to end "
+                                "or use another directory") from None
+    try:
+        _write_atomically(holder_path, f"pid {os.getpid()} on {socket.gethostname()}, since "
+                                       f"{time.strftime('%Y-%m-%d %H:%M:%S')}\n".encode())
+        yield
+    finally:
+        lock.release()
 
 
 def _rate(count: int, total: int) -> dict:
@@ -245,9 +331,12 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
       yet in ``episodes.jsonl`` (a last line cut short is dropped).  ``out_dir/run.json`` records
       the run (suite size and checksum, policy names, seed, env kwargs); a call describing a
       different run raises ValueError before anything is played or written.
-    * ``workers`` > 1: episodes run in that many "spawn" worker processes, each building one env
+    * ``workers`` > 1: episodes run in that many "spawn" worker processes (capped at the cores
+      available, ``available_cores``, and at the episodes left), each building one env
       (``ShadowHandoverEnv(**env_kwargs)``) and its policies once; the results are the same as
       with ``workers=1``, which runs in this process.
+    * One run at a time per ``out_dir``: a second ``evaluate`` into a directory another run is
+      playing into raises RunDirectoryInUse (an OSError) naming the holder, before it writes.
     * ``policy_factory(name)`` builds a policy (default ``eval.policies.make_policy``); it must be
       picklable (a module-level function) when ``workers`` > 1, and the policy's ``name`` must be
       the name asked for.  ``env_kwargs`` must be JSON-able (it goes into ``run.json``).
@@ -260,8 +349,10 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
         raise ValueError("the suite holds no scenario")
     if not policy_names or len(set(policy_names)) != len(policy_names):
         raise ValueError(f"policy_names must be non-empty and without repeats, got {policy_names}")
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:  # numpy seeds are >= 0
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     try:
         run = json.loads(json.dumps(_run_description(scenarios, policy_names, seed, env_kwargs)))
     except TypeError as err:
@@ -271,19 +362,31 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
         if policy.name != name:
             raise ValueError(f"policy_factory({name!r}) made a policy named {policy.name!r}")
 
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with _run_lock(out_dir):
+        return _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_factory, env_kwargs,
+                                progress, run)
+
+
+def _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_factory, env_kwargs, progress,
+                     run) -> dict:
+    """``evaluate`` once its arguments are checked and ``out_dir``'s lock is held."""
     run_path, episodes_path = out_dir / RUN_FILE, out_dir / EPISODES_FILE
     if run_path.exists():
-        recorded = json.loads(run_path.read_text())
+        try:
+            recorded = json.loads(run_path.read_text())
+        except ValueError as err:
+            raise ValueError(f"{run_path} is not readable JSON ({err}); use another directory") from None
         if recorded != run:
-            changed = sorted(k for k in run.keys() | recorded.keys() if recorded.get(k) != run.get(k))
+            changed = sorted(k for k in run.keys() | recorded.keys()
+                             if not isinstance(recorded, dict) or recorded.get(k) != run.get(k))
             raise ValueError(f"{out_dir} holds a different run (differs in {changed}); use another directory")
     elif episodes_path.exists():
         raise ValueError(f"{episodes_path} exists without {RUN_FILE}: cannot tell which run it belongs to")
     else:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        run_path.write_text(json.dumps(run, indent=2) + "\n")
+        _write_atomically(run_path, (json.dumps(run, indent=2) + "\n").encode())
 
-    finished = _read_finished(episodes_path, run)
+    finished = _read_finished(episodes_path, run, [json.loads(json.dumps(s.to_dict())) for s in scenarios])
     tasks = [(name, index, scenario, seed + index) for index, scenario in enumerate(scenarios)
              for name in policy_names if (name, index) not in finished]
     total = len(scenarios) * len(policy_names)
@@ -295,20 +398,21 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
             finished[(episode["policy"], episode["index"])] = episode
             bar.update()
 
-        if workers == 1 or len(tasks) <= 1:
+        processes = worker_processes(workers, len(tasks))
+        if processes == 1:
             if tasks:
                 runner = _EpisodeRunner(env_kwargs, policy_factory, policy_names)
                 for task in tasks:
                     record(runner(task))
         else:
             context = multiprocessing.get_context(START_METHOD)
-            with context.Pool(min(workers, len(tasks)), initializer=_init_worker,
+            with context.Pool(processes, initializer=_init_worker,
                               initargs=(env_kwargs, policy_factory, policy_names)) as pool:
                 for episode in pool.imap_unordered(_run_in_worker, tasks):
                     record(episode)
 
     records = [finished[(name, index)] for name in policy_names for index in range(len(scenarios))]
     summary = summarize(records, policy_names)
-    (out_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")
-    (out_dir / SUMMARY_MD_FILE).write_text(summary_markdown(summary))
+    _write_atomically(out_dir / SUMMARY_FILE, (json.dumps(summary, indent=2) + "\n").encode())
+    _write_atomically(out_dir / SUMMARY_MD_FILE, summary_markdown(summary).encode())
     return summary
