@@ -27,6 +27,8 @@ LABEL_OTHER, LABEL_PULL, LABEL_QUIET = 0, 1, 2
 def collect(episodes: int, out_path: Path, seed: int = 0) -> dict:
     from handover_gym.env import ShadowHandoverEnv
 
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     env = ShadowHandoverEnv()
     load_change, theta, label = [], [], []
     for i in range(episodes):
@@ -63,10 +65,19 @@ def fit(data_path: Path, out_path: Path, seed: int = 0, posterior_threshold: flo
     validation suite for the shipped model (0.995 recursive, 0.97 maximum likelihood); a refitted
     model should be tuned again."""
     with np.load(data_path) as data:
+        missing = sorted({"load_change_N", "theta", "label"} - set(data.files))
+        if missing:
+            raise ValueError(f"{data_path}: not a dataset of 'handover collect' (no {missing})")
         load_change, theta, label = data["load_change_N"], data["theta"], data["label"]
+    if not np.any(label == LABEL_QUIET):
+        raise ValueError(f"{data_path}: no quiet-time sample to set Δf_th from; collect more episodes")
     threshold_N = float(np.percentile(load_change[label == LABEL_QUIET], QUIET_PERCENTILE))
     detected = load_change > threshold_N
     pull_x, other_x = theta[detected & (label == LABEL_PULL)], theta[detected & (label != LABEL_PULL)]
+    for name, x in (("pull", pull_x), ("other", other_x)):
+        if len(x) < MAX_COMPONENTS:  # a mixture of K components needs at least K samples
+            raise ValueError(f"{data_path}: {len(x)} {name} samples above Δf_th = {threshold_N:.3f} N, fewer than "
+                             f"the {MAX_COMPONENTS} the largest mixture needs; collect more episodes")
     pull, k_pull, bic_pull = _fit_mixture(pull_x, seed)
     other, k_other, bic_other = _fit_mixture(other_x, seed)
     GmmBayesModel(pull, other, threshold_N, posterior_threshold, ml_threshold).save(out_path)

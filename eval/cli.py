@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 FIGURES = ("position-vs-effort", "rotation-forces", "rotation-then-pull")
+USAGE_ERROR_EXIT = 2  # argparse's exit code for a bad command line
 
 
 def _figure(args: argparse.Namespace) -> dict:
@@ -106,7 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--policy", required=True, help="comma-separated policy names (never, threshold, "
                     "load-share, gmm-bayes, gmm-ml; NAME@VALUE sets the threshold)")
     ev.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
-    ev.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ev.add_argument("--workers", type=int, default=2,
+                    help="worker processes (default 2; at most the cores available, about 200 MB each)")
     ev.add_argument("--seed", type=int, default=0, help="episode i uses seed + i (default 0)")
     ev.set_defaults(run=_eval)
     col = sub.add_parser("collect", help="labelled GMM training data from never-release rollouts")
@@ -120,7 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.set_defaults(run=_fit_gmm)
     tune = sub.add_parser("tune", help="choose the baselines' thresholds on the validation suite")
     tune.add_argument("--out", type=Path, required=True, help="the harness's output directory")
-    tune.add_argument("--workers", type=int, default=2)
+    tune.add_argument("--workers", type=int, default=2, help="worker processes (default 2; at most the cores available)")
     tune.set_defaults(run=_tune)
     suites = sub.add_parser("make-suites", help="write the fixed scenario suites from their seeds")
     suites.add_argument("--out", type=Path, default=Path("eval/suites"), help="output directory (default: eval/suites)")
@@ -138,8 +140,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run a subcommand and print its figures as JSON.  A user error (bad input: ValueError; a file
+    that cannot be read, written or locked: OSError) prints one line naming it and exits with 2,
+    argparse's code for a bad command line; anything else is a bug and keeps its traceback."""
     args = build_parser().parse_args(argv)
-    figures = args.run(args)
+    try:
+        figures = args.run(args)
+    except (ValueError, OSError) as err:
+        print(f"handover {args.command}: error: {err}", file=sys.stderr)
+        return USAGE_ERROR_EXIT
     json.dump(figures, sys.stdout, indent=2)
     sys.stdout.write("\n")
     return 0

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import json
+import math
 from pathlib import Path
 
 import numpy as np
 
 FRAME_EVERY_SAMPLES = 4  # 100 Hz sensor samples -> 25 frames per second
+VIDEO_SUFFIX = ".mp4"  # imageio picks its writer (ffmpeg) from the suffix
 
 
 def write_video(scenario_path: Path, out_path: Path, release_at_s: float | None = None, seed: int = 0) -> dict:
@@ -17,8 +18,17 @@ def write_video(scenario_path: Path, out_path: Path, release_at_s: float | None 
 
     from handover_gym.env import ShadowHandoverEnv
     from handover_gym.scenarios import Scenario
+    from handover_gym.suites import read_json
 
-    scenario = Scenario.from_dict(json.loads(Path(scenario_path).read_text()))
+    if Path(out_path).suffix != VIDEO_SUFFIX:
+        raise ValueError(f"{out_path}: the video file must end in {VIDEO_SUFFIX}")
+    if release_at_s is not None and not (math.isfinite(release_at_s) and release_at_s >= 0.0):
+        raise ValueError(f"release_at_s must be a finite time >= 0 s (or None: never release), got {release_at_s!r}")
+    data = read_json(Path(scenario_path))
+    try:
+        scenario = Scenario.from_dict(data)
+    except ValueError as err:
+        raise ValueError(f"{scenario_path}: {err}") from None
     env = ShadowHandoverEnv(render_mode="rgb_array", width=640, height=480)
     obs, info = env.reset(seed=seed, options={"scenario": scenario})
     out_path.parent.mkdir(parents=True, exist_ok=True)

@@ -64,18 +64,31 @@ def write_suites(out_dir: Path) -> dict:
     return sizes
 
 
+def read_json(path) -> object:
+    """The JSON content of the file at ``path``; a file that is not UTF-8 JSON (an empty one
+    included) raises ValueError naming it."""
+    try:
+        return json.loads(path.read_bytes().decode("utf-8"))
+    except ValueError as err:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+        raise ValueError(f"{path}: not a UTF-8 JSON file ({err})") from None
+
+
 def load_suite(name_or_path: str | Path) -> list[Scenario]:
     """A shipped suite by name, or any JSON file of scenarios (a list, or an object with
     ``scenarios``); every scenario is validated."""
     path = Path(name_or_path)
     if str(name_or_path) in SUITES:
-        text = (importlib.resources.files("eval") / "suites" / f"{name_or_path}.json").read_text()
-    elif path.suffix == ".json" and path.exists():
-        text = path.read_text()
-    else:
+        path = importlib.resources.files("eval") / "suites" / f"{name_or_path}.json"
+    elif not (path.suffix == ".json" and path.exists()):
         raise ValueError(f"suite must be one of {list(SUITES)} or a path to a .json file, got {name_or_path!r}")
-    data = json.loads(text)
-    items = data["scenarios"] if isinstance(data, dict) else data
+    data = read_json(path)
+    items = data.get("scenarios") if isinstance(data, dict) else data
     if not isinstance(items, list):
-        raise ValueError("a suite file holds a list of scenarios or an object with a 'scenarios' list")
-    return [Scenario.from_dict(item) for item in items]
+        raise ValueError(f"{path}: a suite file holds a list of scenarios or an object with a 'scenarios' list")
+    scenarios = []
+    for k, item in enumerate(items):
+        try:
+            scenarios.append(Scenario.from_dict(item))
+        except ValueError as err:
+            raise ValueError(f"{path}: scenarios[{k}]: {err}") from None
+    return scenarios

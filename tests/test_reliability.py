@@ -2,13 +2,16 @@
 writes, bounded worker processes."""
 
 import json
+import re
 
+import numpy as np
 import pytest
 from filelock import FileLock
 
 from eval import harness
 from eval.harness import (EPISODES_FILE, LOCK_FILE, LOCK_HOLDER_FILE, RUN_FILE, RunDirectoryInUse, evaluate,
                           worker_processes)
+from eval.cli import main
 from handover_gym.objects import ObjectSpec
 from handover_gym.scenarios import Scenario
 
@@ -88,3 +91,40 @@ def test_workers_are_capped_at_the_cores_available(monkeypatch):
     assert worker_processes(999, 200) == 2
     assert worker_processes(999, 1) == 1
     assert worker_processes(1, 200) == 1
+
+
+@pytest.mark.parametrize("content, problem", [(b"", "not a UTF-8 JSON file"), (b"\xff\xfe", "not a UTF-8 JSON file"),
+                                              (b'{"name": "x"}', "'scenarios' list"),
+                                              (b'[{"object": {"shape": "cube"}, "events": [], "duration": 0.1}]',
+                                               r"scenarios\[0\]: .*duration")])
+def test_a_bad_suite_file_is_one_line_naming_it_and_exit_2(tmp_path, capsys, content, problem):
+    suite = tmp_path / "suite.json"
+    suite.write_bytes(content)
+    assert main(["eval", "--suite", str(suite), "--policy", "never", "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and str(suite) in error and re.search(problem, error)
+
+
+@pytest.mark.parametrize("argv, problem", [
+    (["video", "--scenario", "SCENARIO", "--out", "noext"], "must end in .mp4"),
+    (["video", "--scenario", "SCENARIO", "--out", "clip.mp4", "--release-at", "nan"], "finite time"),
+    (["collect", "--episodes", "-1", "--out", "data.npz"], "episodes must be an integer >= 1"),
+    (["fit-gmm", "--data", "missing.npz", "--out", "model.npz"], "No such file.*missing.npz"),
+    (["eval", "--suite", "paper", "--policy", "gmm-bayes@nan", "--out", "out"], "gmm-bayes@nan"),
+])
+def test_a_user_error_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch, argv, problem):
+    monkeypatch.chdir(tmp_path)
+    tmp_path.joinpath("SCENARIO").write_text('{"events": [], "duration": 1.0}')
+    assert main(argv) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and re.search(problem, error)
+    assert not any(tmp_path.glob("*.mp4")) and not (tmp_path / "data.npz").exists()
+
+
+def test_fitting_an_empty_dataset_names_the_file(tmp_path):
+    from baselines.training import fit
+
+    data = tmp_path / "data.npz"
+    np.savez(data, load_change_N=np.zeros(0), theta=np.zeros((0, 6)), label=np.zeros(0, int))
+    with pytest.raises(ValueError, match=f"{data}: no quiet-time sample"):
+        fit(data, tmp_path / "model.npz")
