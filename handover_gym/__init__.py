@@ -15,4 +15,7 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 
 from gymnasium.envs.registration import register
 
-register(id="handover_gym/ShadowHandover-v0", entry_point="handover_gym.env:ShadowHandoverEnv")
+# No passive env checker: it is left broken by a first reset that raises (a user's bad scenario);
+# the tests run Gymnasium's check_env on the env instead.
+register(id="handover_gym/ShadowHandover-v0", entry_point="handover_gym.env:ShadowHandoverEnv",
+         disable_env_checker=True)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from dataclasses import asdict, dataclass, fields
 
 import gymnasium as gym
@@ -10,6 +12,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from handover_gym.biotac import BioTacParams
+from handover_gym.cache import OBJECTS_KEPT, LruCache
 from handover_gym.grasp import GraspBank
 from handover_gym.objects import ObjectSpec
 from handover_gym.observations import DEFAULT_WINDOW, ObservationBuilder, observation_shape
@@ -21,6 +24,7 @@ from handover_gym.world import PhysicsInstability
 
 _PLAIN_ACTION_TYPES = (int, np.int64, np.int32)
 RESET_OPTION_KEYS = ("scenario",)
+MAX_RENDER_PIXELS = 4096  # a 4K frame (renders with EGL); a typo such as 48000 fails here, not deep in GL
 DEFAULT_CAMERA = {"distance": 0.42, "azimuth": 145.0, "elevation": -20.0, "lookat": np.array([0.03, -0.08, 0.43])}
 
 
@@ -50,6 +54,11 @@ def _spec_from(kind, value, name: str):
             raise ValueError(f"{name}: unknown key(s) {unknown}; allowed keys are {allowed}")
         return kind(**value)
     raise ValueError(f"{name} must be a {kind.__name__}, a dict of its fields or None, got {type(value).__name__}")
+
+
+def _has_display() -> bool:
+    """Whether GLFW can open a window: always on Windows and macOS, with an X or Wayland display on Linux."""
+    return not sys.platform.startswith("linux") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 class ShadowHandoverEnv(gym.Env):
@@ -116,6 +125,17 @@ class ShadowHandoverEnv(gym.Env):
     | ``force_limit_N`` | 10.0 | fingertip force beyond which the episode ends as ``over_force`` |
     | ``grasp_bank_size`` | 4 | settled grasps kept per object (``prefill_grasp_bank`` builds them all) |
     | ``render_mode`` | None | ``rgb_array``, ``depth_array`` or ``human`` (Gymnasium's MuJoCo renderer) |
+    | ``width``, ``height`` | 480 | rendered image size in pixels, 1 to ``MAX_RENDER_PIXELS`` |
+
+    The env keeps the sessions (compiled world, controller) and banked grasps of the
+    ``cache.OBJECTS_KEPT`` (64) objects it used last, so memory stays bounded whatever objects
+    the scenarios name; an object dropped and used again gives the same episodes.
+
+    ``gym.make`` does not wrap this env in Gymnasium's passive env checker (the registration sets
+    ``disable_env_checker``): the checker keeps a half-done state after a first ``reset`` that
+    raises, so one bad scenario would break every later ``step``.  The tests run Gymnasium's full
+    ``check_env`` instead.  A ``reset`` that raises (a bad scenario or option) leaves the env as it
+    was.
 
     ## Version History
 
@@ -136,6 +156,12 @@ class ShadowHandoverEnv(gym.Env):
             raise ValueError("observation 'raw' needs force_source 'biotac' (the oracle has no electrodes)")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        for key, value in (("width", width), ("height", height)):
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_RENDER_PIXELS:
+                raise ValueError(f"{key} must be an integer in [1, {MAX_RENDER_PIXELS}] pixels, got {value!r}")
+        if render_mode == "human" and not _has_display():  # GLFW would abort the process
+            raise RuntimeError("render_mode 'human' needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
+                               "use render_mode='rgb_array' on a machine without one")
         for key, value, lo in (("noise_scale", noise_scale, 0.0), ("patience_s", patience_s, 0.0),
                                ("force_limit_N", force_limit_N, 0.0)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= lo:
@@ -150,8 +176,8 @@ class ShadowHandoverEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, observation_shape(observation, window), np.float32)
         self.action_space = spaces.Discrete(2)
         self.render_mode, self.width, self.height = render_mode, width, height
-        self._bank = GraspBank(grasp_bank_size)
-        self._sessions: dict[ObjectSpec, GraspSession] = {}
+        self._bank = GraspBank(grasp_bank_size, objects_kept=OBJECTS_KEPT)
+        self._sessions: LruCache = LruCache(OBJECTS_KEPT)  # ObjectSpec -> GraspSession
         self._session: GraspSession | None = None
         self._tracker: OutcomeTracker | None = None
         self._scenario: Scenario | None = None
@@ -161,8 +187,9 @@ class ShadowHandoverEnv(gym.Env):
 
     # -- episode ------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        given = self._scenario_from(options)  # checked first: a bad option changes nothing
         super().reset(seed=seed)
-        self._scenario = self._scenario_from(options)
+        self._scenario = self._sampled_scenario() if given is None else given
         session = self._session_for(self._scenario.object)
         session.force_source = self._force_source_for(self._scenario)
         session.reset(self.np_random, self._scenario.events, bank=self._bank)
@@ -264,7 +291,8 @@ class ShadowHandoverEnv(gym.Env):
             raise ValueError(f"action must be 0 (hold) or 1 (release), got {int(value)}")
         return bool(value)
 
-    def _scenario_from(self, options: dict | None) -> Scenario:
+    def _scenario_from(self, options: dict | None) -> Scenario | None:
+        """The scenario of ``reset``'s options, checked; None when it is to be sampled."""
         options = {} if options is None else options
         if not isinstance(options, dict):
             raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
@@ -278,15 +306,17 @@ class ShadowHandoverEnv(gym.Env):
             return Scenario.from_dict(scenario)
         if scenario is not None:
             raise ValueError(f"options['scenario'] must be a Scenario or a dict, got {type(scenario).__name__}")
+        return None
+
+    def _sampled_scenario(self) -> Scenario:
         drawn = sample(self.np_random, self.sampler)
         if self.object_spec is not None:
             drawn = Scenario(self.object_spec, drawn.events, drawn.sensor, drawn.duration)
         return drawn
 
     def _session_for(self, obj: ObjectSpec) -> GraspSession:
-        if obj not in self._sessions:
-            self._sessions[obj] = GraspSession(obj, controller=self.controller_name, force_source="oracle")
-        return self._sessions[obj]
+        return self._sessions.get_or_build(
+            obj, lambda: GraspSession(obj, controller=self.controller_name, force_source="oracle"))
 
     def _force_source_for(self, scenario: Scenario):
         """The env's force source with the scenario's sensor noise and drift (times ``noise_scale``)."""

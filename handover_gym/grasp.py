@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from handover_gym.cache import OBJECTS_KEPT, LruCache
 from handover_gym.control import PositionController, set_torque_mode
 from handover_gym.tripod import PREGRASP_POSTURE_RAD, nominal_object_pose_B
 from handover_gym.world import TIMESTEP_S, World
@@ -122,23 +123,26 @@ class GraspBank:
     for it, each with its own randomised placement, posture and closing forces, and then hands out
     one of them per episode, drawn with the episode's generator.  The k-th grasp of an object is
     closed with the generator seeded by (k, a checksum of the object spec), so every process builds
-    the same bank and an episode is the same whatever ran before it.
+    the same bank and an episode is the same whatever ran before it.  The grasps of the
+    ``objects_kept`` most recently drawn objects are kept (``cache.LruCache``); an object dropped
+    and drawn again gets the same grasps, closed again.
     """
 
-    def __init__(self, size: int = 8, params: GraspParams = GraspParams()):
+    def __init__(self, size: int = 8, params: GraspParams = GraspParams(), objects_kept: int = OBJECTS_KEPT):
         if size < 1:
             raise ValueError(f"grasp bank size must be >= 1, got {size}")
         self.size = size
         self.params = params
-        self._grasps: dict = {}
+        self._grasps = LruCache(objects_kept)
 
     def draw(self, world: World, servo: PositionController, rng: np.random.Generator) -> BankedGrasp:
-        key = world.object_spec
-        if key not in self._grasps:
-            checksum = zlib.crc32(json.dumps(key.to_dict(), sort_keys=True).encode())
-            grasps = []
-            for k in range(self.size):
-                result = close_grasp(world, np.random.default_rng([k, checksum]), self.params, servo)
-                grasps.append(BankedGrasp(world.get_state(), result.holding_torque_nm))
-            self._grasps[key] = grasps
-        return self._grasps[key][int(rng.integers(self.size))]
+        grasps = self._grasps.get_or_build(world.object_spec, lambda: self._close_all(world, servo))
+        return grasps[int(rng.integers(self.size))]
+
+    def _close_all(self, world: World, servo: PositionController) -> list[BankedGrasp]:
+        checksum = zlib.crc32(json.dumps(world.object_spec.to_dict(), sort_keys=True).encode())
+        grasps = []
+        for k in range(self.size):
+            result = close_grasp(world, np.random.default_rng([k, checksum]), self.params, servo)
+            grasps.append(BankedGrasp(world.get_state(), result.holding_torque_nm))
+        return grasps

@@ -1,8 +1,12 @@
 """Reliability (issue 12): one run per output directory, records checked on resume, atomic
-writes, bounded worker processes."""
+writes, bounded worker processes; user errors of the CLI; the env's bounded per-object cache, a
+bad reset that changes nothing, rendering arguments."""
 
 import json
 import re
+import sys
+
+import gymnasium as gym
 
 import numpy as np
 import pytest
@@ -11,7 +15,9 @@ from filelock import FileLock
 from eval import harness
 from eval.harness import (EPISODES_FILE, LOCK_FILE, LOCK_HOLDER_FILE, RUN_FILE, RunDirectoryInUse, evaluate,
                           worker_processes)
+import handover_gym.env as env_module
 from eval.cli import main
+from handover_gym.cache import LruCache
 from handover_gym.objects import ObjectSpec
 from handover_gym.scenarios import Scenario
 
@@ -128,3 +134,65 @@ def test_fitting_an_empty_dataset_names_the_file(tmp_path):
     np.savez(data, load_change_N=np.zeros(0), theta=np.zeros((0, 6)), label=np.zeros(0, int))
     with pytest.raises(ValueError, match=f"{data}: no quiet-time sample"):
         fit(data, tmp_path / "model.npz")
+
+
+def test_the_cache_drops_the_least_recently_used():
+    cache = LruCache(2)
+    assert [cache.get_or_build(key, lambda: key.upper()) for key in ("a", "b", "a", "c")] == ["A", "B", "A", "C"]
+    assert list(cache) == ["a", "c"]  # "b" was used last before "a": dropped
+    with pytest.raises(ValueError, match="capacity"):
+        LruCache(0)
+
+
+def _first_observations(env, obj, steps=5):
+    scenario = Scenario(obj, (), duration=0.5)
+    observations = [env.reset(seed=3, options={"scenario": scenario})[0]]
+    observations += [env.step(0)[0] for _ in range(steps)]
+    return np.array(observations)
+
+
+def test_the_env_keeps_a_bounded_number_of_objects_and_rebuilds_them_the_same(monkeypatch):
+    monkeypatch.setattr(env_module, "OBJECTS_KEPT", 2)
+    env = env_module.ShadowHandoverEnv(grasp_bank_size=1)
+    objects = [ObjectSpec("cube"), ObjectSpec("cylinder"), ObjectSpec("prism")]
+    first = _first_observations(env, objects[0])
+    for obj in objects[1:]:
+        _first_observations(env, obj)
+    assert list(env._sessions) == objects[1:] and list(env._bank._grasps) == objects[1:]
+    np.testing.assert_array_equal(_first_observations(env, objects[0]), first)  # rebuilt, bit for bit
+
+
+def test_a_bad_scenario_does_not_poison_a_gym_make_env():
+    env = gym.make("handover_gym/ShadowHandover-v0", grasp_bank_size=1)
+    bad = {"object": {"shape": "blob"}, "events": [], "duration": 1.0}
+    with pytest.raises(ValueError, match="object.shape"):
+        env.reset(seed=0, options={"scenario": bad})
+    env.reset(seed=0, options={"scenario": QUIET[0]})
+    observation, reward, terminated, truncated, info = env.step(0)
+    assert observation.shape == (31,) and not truncated
+
+
+def test_a_failed_reset_leaves_the_episode_as_it_was():
+    envs = [env_module.ShadowHandoverEnv(grasp_bank_size=1) for _ in range(2)]
+    for env in envs:
+        env.reset(seed=1, options={"scenario": QUIET[0]})
+        env.step(0)
+    with pytest.raises(ValueError, match="options: unknown key"):
+        envs[0].reset(seed=2, options={"scenaro": QUIET[1]})
+    np.testing.assert_array_equal(envs[0].step(0)[0], envs[1].step(0)[0])
+    assert envs[0].np_random.random() == envs[1].np_random.random()  # not reseeded by the failed reset
+
+
+@pytest.mark.parametrize("kwargs, key", [({"width": -5}, "width"), ({"height": 0}, "height"),
+                                         ({"width": 1.5}, "width"), ({"height": 10**6}, "height")])
+def test_a_bad_image_size_is_named(kwargs, key):
+    with pytest.raises(ValueError, match=f"{key} must be an integer in \\[1, 4096\\]"):
+        env_module.ShadowHandoverEnv(render_mode="rgb_array", **kwargs)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a display is a Linux (X, Wayland) matter")
+def test_human_rendering_without_a_display_is_a_runtime_error(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match="needs a display"):
+        env_module.ShadowHandoverEnv(render_mode="human")
