@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from dataclasses import asdict, dataclass, fields
@@ -17,7 +18,7 @@ from handover_gym.grasp import GraspBank
 from handover_gym.objects import ObjectSpec
 from handover_gym.observations import DEFAULT_WINDOW, ObservationBuilder, observation_shape
 from handover_gym.outcome import FORCE_LIMIT_N, OutcomeTracker
-from handover_gym.scenarios import PATIENCE_S, SamplerRanges, Scenario, sample
+from handover_gym.scenarios import NOISE_SCALE_RANGE, PATIENCE_S, SamplerRanges, Scenario, sample
 from handover_gym.sensing import FORCE_SOURCES, make_force_source
 from handover_gym.session import CONTROLLERS, GraspSession
 from handover_gym.world import PhysicsInstability
@@ -40,6 +41,12 @@ class RewardSpec:
     missed_handover: float = -1.0
     over_force: float = -1.0
 
+    def __post_init__(self) -> None:
+        for f in fields(self):  # a NaN or infinite reward would poison every return it enters
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"reward.{f.name} must be a finite number, got {value!r}")
+
 
 def _spec_from(kind, value, name: str):
     """A dataclass spec from an instance, a dict of its fields (unknown keys rejected) or None."""
@@ -52,7 +59,10 @@ def _spec_from(kind, value, name: str):
         unknown = sorted(set(value) - set(allowed))
         if unknown:
             raise ValueError(f"{name}: unknown key(s) {unknown}; allowed keys are {allowed}")
-        return kind(**value)
+        try:
+            return kind(**value)
+        except ValueError as err:
+            raise ValueError(f"{name}: {err}") from None
     raise ValueError(f"{name} must be a {kind.__name__}, a dict of its fields or None, got {type(value).__name__}")
 
 
@@ -159,13 +169,16 @@ class ShadowHandoverEnv(gym.Env):
         for key, value in (("width", width), ("height", height)):
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_RENDER_PIXELS:
                 raise ValueError(f"{key} must be an integer in [1, {MAX_RENDER_PIXELS}] pixels, got {value!r}")
+        if isinstance(grasp_bank_size, bool) or not isinstance(grasp_bank_size, int) or grasp_bank_size < 1:
+            raise ValueError(f"grasp_bank_size must be an integer >= 1, got {grasp_bank_size!r}")
         if render_mode == "human" and not _has_display():  # GLFW would abort the process
             raise RuntimeError("render_mode 'human' needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
                                "use render_mode='rgb_array' on a machine without one")
-        for key, value, lo in (("noise_scale", noise_scale, 0.0), ("patience_s", patience_s, 0.0),
-                               ("force_limit_N", force_limit_N, 0.0)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= lo:
-                raise ValueError(f"{key} must be a number >= {lo}, got {value!r}")
+        for key, value, (lo, hi) in (("noise_scale", noise_scale, NOISE_SCALE_RANGE),
+                                     ("patience_s", patience_s, (0.0, math.inf)),
+                                     ("force_limit_N", force_limit_N, (0.0, math.inf))):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
+                raise ValueError(f"{key} must be a number in [{lo}, {hi}], got {value!r}")
         self.object_spec = None if object is None else _spec_from(ObjectSpec, object, "object")
         self.observation_mode, self.window = observation, window
         self.controller_name, self.force_source_name = controller, force_source
