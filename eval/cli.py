@@ -7,6 +7,7 @@
     handover collect / fit-gmm / tune              the GMM-Bayes model and the baselines' thresholds
     handover make-suites --out DIR                 the fixed scenario suites (eval/suites/*.json)
     handover video --scenario FILE.json --out clip.mp4   a clip of one episode
+    handover soak --out DIR                        reliability: memory over 10^5 steps, kill-and-resume
     handover paper --out DIR                       the main job: the paper experiment and its report
 
 Parsing is argparse's; each subcommand's work lives in its own module.
@@ -82,6 +83,12 @@ def _video(args: argparse.Namespace) -> dict:
     return write_video(args.scenario, args.out, release_at_s=args.release_at)
 
 
+def _soak(args: argparse.Namespace) -> dict:
+    from eval.soak import write_soak
+
+    return write_soak(args.out, steps=args.steps, kills=args.kills, seed=args.seed)
+
+
 def _paper(args: argparse.Namespace) -> dict:
     from eval.report import write_paper_report
 
@@ -133,6 +140,12 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--release-at", type=float, default=None,
                        help="release at this time (s); default: never release")
     video.set_defaults(run=_video)
+    soak = sub.add_parser("soak", help="reliability figures: memory over a long run, a suite killed and resumed")
+    soak.add_argument("--out", type=Path, required=True, help="output directory (soak.json)")
+    soak.add_argument("--steps", type=int, default=100_000, help="env steps of the memory soak (default 100000)")
+    soak.add_argument("--kills", type=int, default=10, help="times the suite is killed and resumed (default 10)")
+    soak.add_argument("--seed", type=int, default=0, help="draws of scenarios, objects and kill points (default 0)")
+    soak.set_defaults(run=_soak)
     paper = sub.add_parser("paper", help="run the paper experiment and write its report")
     paper.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
     paper.set_defaults(run=_paper)

@@ -196,3 +196,18 @@ def test_human_rendering_without_a_display_is_a_runtime_error(monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(RuntimeError, match="needs a display"):
         env_module.ShadowHandoverEnv(render_mode="human")
+
+
+KILL_SUITE = [Scenario(ObjectSpec("cube"), (), duration=1.0 + 0.1 * k) for k in range(4)]
+
+
+def test_a_run_killed_twice_and_resumed_holds_every_episode_once_and_the_same_summary(tmp_path):
+    from eval.soak import kill_and_resume
+
+    figures = kill_and_resume(KILL_SUITE, ["never"], tmp_path, kills=2, seed=1)
+    assert figures["kills"] == 2
+    keys = [(r["policy"], r["index"]) for r in map(json.loads, (tmp_path / "killed" / EPISODES_FILE).open())]
+    assert sorted(keys) == [("never", k) for k in range(len(KILL_SUITE))]  # each exactly once
+    uninterrupted = evaluate(KILL_SUITE, ["never"], tmp_path / "in-process", progress=False)
+    assert json.loads((tmp_path / "killed" / "summary.json").read_text()) == uninterrupted
+    assert figures["every_episode_exactly_once"] and figures["records_identical"] and figures["summary_identical"]
