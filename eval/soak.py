@@ -8,7 +8,8 @@ The per-object cache (``cache.OBJECTS_KEPT``) fills during the first episodes; t
 growth from the moment it is full to the end, which a bounded cache keeps near zero.
 
 ``kill_and_resume``: the ``handover eval`` command run on a suite in a child process, killed
-(SIGKILL) at random points, resumed, ``kills`` times, then run to its end; and the same suite run
+(SIGKILL) at random points (during its start-up or inside a random episode, 0 to 2 records after
+the last kill), resumed, ``kills`` times, then run to its end; and the same suite run
 once without interruption.  The interrupted run must hold every episode exactly once, each record
 equal to the uninterrupted run's but for its wall time, and the same summary.
 """
@@ -36,7 +37,9 @@ from handover_gym.suites import build_suite
 
 SOAK_FILE = "soak.json"
 RELEASE_PROBABILITY = 0.005  # per step: about one release in two episodes, so falls and handovers are played
-KILL_SUITE_SIZE = 6  # the first scenarios of the paper suite: ~30 s of episodes, room for many kill points
+KILL_SUITE_SIZE = 10  # the first scenarios of the paper suite: 20 episodes with two policies, room for 10 kills
+KILL_STRIDE = 3  # each kill lands 0, 1 or 2 records after the last one on file (0: during the start-up)
+RSS_CHECKPOINTS = 4  # RSS read after each quarter of the steps
 KILL_POLICIES = ("gmm-bayes", "never")
 POLL_S = 0.02
 
@@ -52,7 +55,7 @@ def memory_soak(steps: int, seed: int = 0) -> dict:
     env = ShadowHandoverEnv()
     rss_start = _rss_MiB(process)
     started_s = time.perf_counter()
-    played, episodes, rss_full, rss_peak, objects = 0, 0, None, rss_start, set()
+    played, episodes, rss_full, rss_peak, objects, checkpoints = 0, 0, None, rss_start, set(), []
     while played < steps:
         obj = ObjectSpec(str(rng.choice(PAPER_SHAPES)), float(rng.uniform(*SIZE_RANGE_M)),
                          float(rng.uniform(*MASS_RANGE_KG)), float(rng.uniform(*FRICTION_RANGE)))
@@ -70,10 +73,12 @@ def memory_soak(steps: int, seed: int = 0) -> dict:
         rss_peak = max(rss_peak, rss)
         if episodes == OBJECTS_KEPT:
             rss_full = rss
+        if played >= steps * (len(checkpoints) + 1) / RSS_CHECKPOINTS:
+            checkpoints.append(rss)
     rss_end = _rss_MiB(process)
     return {"steps": played, "episodes": episodes, "distinct_objects": len(objects), "objects_kept": OBJECTS_KEPT,
             "rss_start_MiB": rss_start, "rss_cache_full_MiB": rss_full, "rss_end_MiB": rss_end,
-            "rss_peak_MiB": rss_peak,
+            "rss_peak_MiB": rss_peak, "rss_at_each_quarter_MiB": checkpoints,
             "growth_after_cache_full_percent": None if rss_full is None else 100 * (rss_end / rss_full - 1),
             "wall_s": time.perf_counter() - started_s}
 
@@ -110,14 +115,14 @@ def kill_and_resume(scenarios: list[Scenario], policies: list[str], out_dir: Pat
         raise ValueError(f"{out_dir} holds an earlier kill-and-resume run; use a new directory")
     total = len(scenarios) * len(policies)
     reference_s = _run_to_end(_eval_command(suite_path, policies, reference))
-    # The kill lands at most half the shortest episode after the target-th record is on file:
-    # in the next episode, or its end, never after the run's last (two are left to play).
+    # The kill lands at most half the shortest episode after the target-th record is on file: in
+    # the next episode (or the start-up, before any), never after the run's last (two are left).
     kill_window_s = 0.5 * min(r["wall_s"] for r in _records(reference))
     rng = np.random.default_rng(seed)
     kill_points = []  # episodes on file when each kill landed
     while len(kill_points) < kills:
         on_file = _episodes_on_file(killed)
-        target = int(rng.integers(on_file, max(on_file, total - 2) + 1))
+        target = max(on_file, min(on_file + int(rng.integers(KILL_STRIDE)), total - 2))
         child = subprocess.Popen(_eval_command(suite_path, policies, killed), stdout=subprocess.DEVNULL,
                                  stderr=subprocess.DEVNULL)
         while child.poll() is None and _episodes_on_file(killed) < target:
