@@ -7,6 +7,7 @@
     handover collect / fit-gmm / tune              the GMM-Bayes model and the baselines' thresholds
     handover make-suites --out DIR                 the fixed scenario suites (eval/suites/*.json)
     handover video --scenario FILE.json --out clip.mp4   a clip of one episode
+    handover soak --out DIR                        reliability: memory over 10^5 steps, kill-and-resume
     handover paper --out DIR                       the main job: the paper experiment and its report
 
 Parsing is argparse's; each subcommand's work lives in its own module.
@@ -20,6 +21,7 @@ import sys
 from pathlib import Path
 
 FIGURES = ("position-vs-effort", "rotation-forces", "rotation-then-pull")
+USAGE_ERROR_EXIT = 2  # argparse's exit code for a bad command line
 
 
 def _figure(args: argparse.Namespace) -> dict:
@@ -81,6 +83,12 @@ def _video(args: argparse.Namespace) -> dict:
     return write_video(args.scenario, args.out, release_at_s=args.release_at)
 
 
+def _soak(args: argparse.Namespace) -> dict:
+    from eval.soak import write_soak
+
+    return write_soak(args.out, steps=args.steps, kills=args.kills, seed=args.seed)
+
+
 def _paper(args: argparse.Namespace) -> dict:
     from eval.report import write_paper_report
 
@@ -106,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--policy", required=True, help="comma-separated policy names (never, threshold, "
                     "load-share, gmm-bayes, gmm-ml; NAME@VALUE sets the threshold)")
     ev.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
-    ev.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ev.add_argument("--workers", type=int, default=2,
+                    help="worker processes (default 2; at most the cores available, about 200 MB each)")
     ev.add_argument("--seed", type=int, default=0, help="episode i uses seed + i (default 0)")
     ev.set_defaults(run=_eval)
     col = sub.add_parser("collect", help="labelled GMM training data from never-release rollouts")
@@ -120,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.set_defaults(run=_fit_gmm)
     tune = sub.add_parser("tune", help="choose the baselines' thresholds on the validation suite")
     tune.add_argument("--out", type=Path, required=True, help="the harness's output directory")
-    tune.add_argument("--workers", type=int, default=2)
+    tune.add_argument("--workers", type=int, default=2, help="worker processes (default 2; at most the cores available)")
     tune.set_defaults(run=_tune)
     suites = sub.add_parser("make-suites", help="write the fixed scenario suites from their seeds")
     suites.add_argument("--out", type=Path, default=Path("eval/suites"), help="output directory (default: eval/suites)")
@@ -131,6 +140,12 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--release-at", type=float, default=None,
                        help="release at this time (s); default: never release")
     video.set_defaults(run=_video)
+    soak = sub.add_parser("soak", help="reliability figures: memory over a long run, a suite killed and resumed")
+    soak.add_argument("--out", type=Path, required=True, help="output directory (soak.json)")
+    soak.add_argument("--steps", type=int, default=100_000, help="env steps of the memory soak (default 100000)")
+    soak.add_argument("--kills", type=int, default=10, help="times the suite is killed and resumed (default 10)")
+    soak.add_argument("--seed", type=int, default=0, help="draws of scenarios, objects and kill points (default 0)")
+    soak.set_defaults(run=_soak)
     paper = sub.add_parser("paper", help="run the paper experiment and write its report")
     paper.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
     paper.set_defaults(run=_paper)
@@ -138,8 +153,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run a subcommand and print its figures as JSON.  A user error (bad input: ValueError; a file
+    that cannot be read, written or locked: OSError) prints one line naming it and exits with 2,
+    argparse's code for a bad command line; anything else is a bug and keeps its traceback."""
     args = build_parser().parse_args(argv)
-    figures = args.run(args)
+    try:
+        figures = args.run(args)
+    except (ValueError, OSError) as err:
+        print(f"handover {args.command}: error: {err}", file=sys.stderr)
+        return USAGE_ERROR_EXIT
     json.dump(figures, sys.stdout, indent=2)
     sys.stdout.write("\n")
     return 0
