@@ -8,6 +8,8 @@
     handover make-suites --out DIR                 the fixed scenario suites (eval/suites/*.json)
     handover video --scenario FILE.json --out clip.mp4   a clip of one episode
     handover paper --out DIR                       the main job: the paper experiment and its report
+    handover train --algo ppo --seed 0 --out DIR   train a learned agent (train/train.py; classifier too)
+    handover compare --out DIR                     agents against every baseline on the held-out suites
 
 Parsing is argparse's; each subcommand's work lives in its own module.
 """
@@ -87,6 +89,26 @@ def _paper(args: argparse.Namespace) -> dict:
     return write_paper_report(args.out)
 
 
+def _train(args: argparse.Namespace) -> dict:
+    if args.algo == "classifier":
+        from train.classifier import train_classifier
+
+        return train_classifier(args.out, seed=args.seed)
+    from train.train import run
+
+    return run(args)
+
+
+def _compare(args: argparse.Namespace) -> dict:
+    from eval.compare import COMPARE_SUITES, compare
+
+    policies = [n.strip() for n in args.policy.split(",") if n.strip()] if args.policy else None
+    suites = tuple(s.strip() for s in args.suites.split(",")) if args.suites else COMPARE_SUITES
+    runs = [Path(r) for r in args.runs.split(",")] if args.runs else None
+    result = compare(args.out, policies, suites, args.episodes, args.workers, not args.no_sweep, runs)
+    return {"report": str(Path(args.out) / "comparison.md"), "skipped_suites": result["skipped_suites"]}
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="handover", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -131,6 +153,20 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--release-at", type=float, default=None,
                        help="release at this time (s); default: never release")
     video.set_defaults(run=_video)
+    from train.train import add_arguments
+
+    train = sub.add_parser("train", help="train a learned agent (ppo, dqn, recurrent-ppo) or the classifier")
+    add_arguments(train, algos=("ppo", "dqn", "recurrent-ppo", "classifier"))
+    train.set_defaults(run=_train)
+    cmp = sub.add_parser("compare", help="learned agents and baselines on the held-out suites, paired")
+    cmp.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
+    cmp.add_argument("--policy", default=None, help="comma-separated policies (default: shipped agents + baselines)")
+    cmp.add_argument("--suites", default=None, help="comma-separated suites (default: all held-out suites)")
+    cmp.add_argument("--episodes", type=int, default=None, help="play only the first N episodes of each suite")
+    cmp.add_argument("--runs", default=None, help="comma-separated training run dirs: learning curves, seed IQM")
+    cmp.add_argument("--no-sweep", action="store_true", help="skip the threshold sweeps of the trade-off figure")
+    cmp.add_argument("--workers", type=int, default=2)
+    cmp.set_defaults(run=_compare)
     paper = sub.add_parser("paper", help="run the paper experiment and write its report")
     paper.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
     paper.set_defaults(run=_paper)

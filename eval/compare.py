@@ -1,0 +1,235 @@
+"""``handover compare --out DIR``: learned agents against every baseline, on every held-out suite.
+
+Every policy plays every suite through ``eval.harness.evaluate`` (``DIR/<suite>/``, resumable), so
+all policies face the same episodes and the comparison is **paired**:
+
+* rates (handover, false release, drop and its causes, missed handover over pull episodes) with
+  Wilson 95 % intervals, latency median and p95, peak force (the harness's summary);
+* exact McNemar tests against ``gmm-bayes`` on success (``handover`` or ``held``), false release
+  and drop: the two-sided binomial test on the discordant pairs (scipy ``binomtest``, McNemar 1947;
+  exact, as the discordant counts here are often below 25);
+* false releases broken down by the event type in progress at the release (from the record's
+  scenario and release time; "none" when the person was doing nothing);
+* the trade-off figure (false release against missed handover on ``SWEEP_SUITE``): each rule's and
+  GMM's threshold sweep (``NAME@VALUE``) as a curve, each other policy as a point;
+* with ``--runs``: learning curves of every seed (PNG) and the across-seed interquartile mean of
+  each seed's ``best.zip`` on ``SEED_SUITE`` with stratified-bootstrap intervals (``rliable``);
+* ``DIR/comparison.md`` (the report) and ``DIR/comparison.json`` (every figure in it).
+
+Suites that do not exist in this version are skipped, and the report says so.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import binomtest
+
+from baselines import BASELINES
+from eval.harness import EPISODES_FILE, evaluate
+from handover_gym.scenarios import Scenario
+from handover_gym.suites import SUITES, load_suite
+from train.agents import AGENTS, shipped_path
+from train.selection import SUCCESS_STATUSES
+
+COMPARE_SUITES = ("test", "holdout-objects", "noise-stress", "receivers", "unintended-grasps", "paper")
+REFERENCE = "gmm-bayes"
+PAIRED_METRICS = {"success": lambda r: r["status"] in SUCCESS_STATUSES,
+                  "false_release": lambda r: r["status"] == "false_release",
+                  "drop": lambda r: r["status"] == "drop"}
+SWEEP_SUITE = "test"
+# the sweeps' values bracket each rule's tuned parameter (baselines/rules.py, baselines/gmm_bayes.py)
+SWEEPS = {"threshold": (0.4, 0.6, 0.8, 1.0, 1.3), "load-share": (0.3, 0.45, 0.6, 0.75),
+          "gmm-bayes": (0.5, 0.8, 0.9, 0.97, 0.995)}
+SEED_SUITE = "test"
+
+
+def default_policies() -> list[str]:
+    """The shipped agents (those whose files exist) and every baseline."""
+    return [name for name in AGENTS if shipped_path(name).exists()] + list(BASELINES)
+
+
+def available_suites(names: tuple[str, ...] | list[str]) -> tuple[list[str], list[str]]:
+    """(suites that exist, suites skipped); a skipped one is said on stderr."""
+    present = [n for n in names if n in SUITES]
+    skipped = [n for n in names if n not in SUITES]
+    for name in skipped:
+        print(f"handover compare: suite {name!r} does not exist in this version; skipped", file=sys.stderr)
+    return present, skipped
+
+
+def read_records(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / EPISODES_FILE).read_text().splitlines() if line.strip()]
+
+
+def mcnemar_exact(records: list[dict], name: str, reference: str = REFERENCE) -> dict:
+    """Per paired metric: ``{"policy_only", "reference_only", "p"}`` on the episodes both played."""
+    mine = {r["index"]: r for r in records if r["policy"] == name}
+    theirs = {r["index"]: r for r in records if r["policy"] == reference}
+    common = sorted(mine.keys() & theirs.keys())
+    tests = {}
+    for metric, holds in PAIRED_METRICS.items():
+        b = sum(holds(mine[i]) and not holds(theirs[i]) for i in common)
+        c = sum(holds(theirs[i]) and not holds(mine[i]) for i in common)
+        tests[metric] = {"policy_only": b, "reference_only": c,
+                         "p": 1.0 if b + c == 0 else float(binomtest(b, b + c, 0.5).pvalue)}
+    return tests
+
+
+def event_at_release(record: dict) -> str:
+    """The type of the person's event in progress at the release ("none" if none)."""
+    t = record["release_time_s"]
+    scenario = Scenario.from_dict(record["scenario"])
+    active = [e.type for e in scenario.events if e.start <= t <= e.end]
+    return "+".join(sorted(active)) if active else "none"
+
+
+def false_release_breakdown(records: list[dict], name: str) -> dict[str, int]:
+    return dict(Counter(event_at_release(r) for r in records if r["policy"] == name
+                        and r["status"] == "false_release").most_common())
+
+
+def drop_causes(records: list[dict], name: str) -> dict[str, int]:
+    """Drops by their recorded cause (``drop_cause``, from v1 on; "unrecorded" before)."""
+    return dict(Counter(r.get("drop_cause") or "unrecorded" for r in records
+                        if r["policy"] == name and r["status"] == "drop"))
+
+
+def _suite(name: str, episodes: int | None) -> list[Scenario]:
+    scenarios = load_suite(name)
+    return scenarios if episodes is None else scenarios[:episodes]
+
+
+def _cell(rate: dict) -> str:
+    if rate["rate"] is None:
+        return "n/a"
+    lo, hi = rate["ci95"]
+    return f"{100 * rate['rate']:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]"
+
+
+def _number(value: float | None, digits: int = 2) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}"
+
+
+def suite_table(suite: str, summary: dict, tests: dict) -> list[str]:
+    header = ["policy", "success %", "handover %", "false release %", "drop %", "missed % of pulls",
+              "latency median / p95 (s)", "peak force (N)", f"McNemar p vs {REFERENCE}: success / FR / drop"]
+    lines = [f"### {suite}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for name, entry in summary.items():
+        success = entry["handover_rate"]["count"] + entry["held_rate"]["count"]
+        p = tests.get(name)
+        cells = [name, f"{100 * success / entry['episodes']:.1f}", _cell(entry["handover_rate"]),
+                 _cell(entry["false_release_rate"]), _cell(entry["drop_rate"]), _cell(entry["missed_handover_rate"]),
+                 f"{_number(entry['latency_median_s'])} / {_number(entry['latency_p95_s'])}",
+                 _number(entry["peak_force_median_N"]),
+                 "—" if p is None else " / ".join(f"{p[m]['p']:.3g}" for m in PAIRED_METRICS)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def plot_tradeoff(points: dict[str, dict], curves: dict[str, list[tuple[float, float, str]]], out_png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    for k, (base, curve) in enumerate(curves.items()):
+        xs, ys, labels = zip(*sorted(curve))
+        ax.plot(xs, ys, marker=".", color=f"C{k}", label=f"{base} sweep")
+        for x, y, label in curve:
+            ax.annotate(label, (x, y), fontsize=7, color=f"C{k}")
+    for j, (name, (x, y)) in enumerate(points.items()):
+        ax.plot([x], [y], marker="o", linestyle="none", color=f"C{len(curves) + j}", label=name)
+    ax.set_xlabel("missed handover (% of pulls)")
+    ax.set_ylabel("false release (% of episodes)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=120)
+    plt.close(fig)
+
+
+def _miss_fr(entry: dict) -> tuple[float, float]:
+    return 100 * (entry["missed_handover_rate"]["rate"] or 0.0), 100 * entry["false_release_rate"]["rate"]
+
+
+def tradeoff(out: Path, policies: list[str], summaries: dict, episodes: int | None, workers: int) -> dict:
+    """The sweep policies on ``SWEEP_SUITE`` and the figure; returns the plotted points."""
+    sweep_names = [f"{base}@{v}" for base, values in SWEEPS.items() if base in BASELINES for v in values]
+    summary = evaluate(_suite(SWEEP_SUITE, episodes), sweep_names, out / f"sweep-{SWEEP_SUITE}", workers=workers)
+    curves = {}
+    for name in sweep_names:
+        base, _, value = name.partition("@")
+        curves.setdefault(base, []).append((*_miss_fr(summary[name]), value))
+    points = {name: _miss_fr(summaries[SWEEP_SUITE][name]) for name in policies}
+    plot_tradeoff(points, curves, out / "tradeoff.png")
+    return {"curves": curves, "points": points}
+
+
+def seed_figures(out: Path, run_dirs: list[Path], episodes: int | None, workers: int) -> dict:
+    """Learning curves of every run, and each seed's ``best.zip`` on ``SEED_SUITE`` with rliable's IQM."""
+    from train.curves import iqm_intervals, plot_learning_curves, run_algo, seed_runs
+
+    labels = {run_dir.name: run_dir for run_dir in run_dirs}
+    curves = plot_learning_curves(labels, out / "learning_curves.png")
+    scores, per_seed = {}, {}
+    for label, run_dir in labels.items():
+        runs = seed_runs(run_dir)
+        names = [f"{run_algo(path)}:{path / 'best.zip'}" for path in runs.values()]
+        summary = evaluate(_suite(SEED_SUITE, episodes), names, out / f"seeds-{label}", workers=workers)
+        success = [(summary[n]["handover_rate"]["count"] + summary[n]["held_rate"]["count"]) / summary[n]["episodes"]
+                   for n in names]
+        per_seed[label] = dict(zip(runs, success))
+        scores[label] = np.asarray(success)[:, None]
+    return {"learning_curves": curves, "per_seed_success": per_seed, "iqm": iqm_intervals(scores)}
+
+
+def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[str, ...] = COMPARE_SUITES,
+            episodes: int | None = None, workers: int = 2, sweep: bool = True,
+            runs: list[Path] | None = None) -> dict:
+    """Write ``comparison.md`` / ``.json`` (and the figures) in ``out``; returns the JSON."""
+    out = Path(out)
+    policies = list(policies or default_policies())
+    if REFERENCE not in policies:
+        policies.append(REFERENCE)
+    present, skipped = available_suites(suites)
+    result = {"policies": policies, "suites": present, "skipped_suites": skipped, "episodes_cap": episodes,
+              "summaries": {}, "mcnemar": {}, "false_release_by_event": {}, "drop_causes": {}}
+    lines = ["# Comparison of release policies", "",
+             f"Every policy on the same episodes of each suite (harness seed 0{'' if episodes is None else f', first {episodes} episodes per suite'}). "
+             "Rates in % with Wilson 95 % intervals; *success* is a handover or, without a pull, holding; "
+             f"McNemar: exact two-sided test on the discordant episodes against {REFERENCE}.", ""]
+    if skipped:
+        lines += [f"Suites not in this version, skipped: {', '.join(skipped)}.", ""]
+    for suite in present:
+        summary = evaluate(_suite(suite, episodes), policies, out / suite, workers=workers)
+        records = read_records(out / suite)
+        tests = {name: mcnemar_exact(records, name) for name in policies if name != REFERENCE}
+        result["summaries"][suite], result["mcnemar"][suite] = summary, tests
+        result["false_release_by_event"][suite] = {n: false_release_breakdown(records, n) for n in policies}
+        result["drop_causes"][suite] = {n: drop_causes(records, n) for n in policies}
+        lines += suite_table(suite, summary, tests)
+        lines += ["False releases by the event in progress at the release: " + "; ".join(
+            f"{n}: {b or '—'}" for n, b in result["false_release_by_event"][suite].items()), "",
+                  "Drops by cause: " + "; ".join(f"{n}: {c or '—'}" for n, c in result["drop_causes"][suite].items()), ""]
+    if sweep and SWEEP_SUITE in present:
+        result["tradeoff"] = tradeoff(out, policies, result["summaries"], episodes, workers)
+        lines += ["## Trade-off", "", f"![false release against missed handover on {SWEEP_SUITE}](tradeoff.png)", ""]
+    if runs:
+        result["seeds"] = seeds = seed_figures(out, [Path(r) for r in runs], episodes, workers)
+        lines += ["## Training seeds", "", "![validation success against env steps](learning_curves.png)", "",
+                  f"Success on {SEED_SUITE} of each seed's best.zip; interquartile mean across seeds with "
+                  "stratified-bootstrap 95 % intervals (rliable).", "",
+                  "| run | seeds | per-seed success | IQM [95 % CI] |", "|---|---|---|---|"]
+        for label, iqm in seeds["iqm"].items():
+            per = ", ".join(f"{s}: {v:.3f}" for s, v in seeds["per_seed_success"][label].items())
+            lines.append(f"| {label} | {iqm['runs']} | {per} | {iqm['iqm']:.3f} [{iqm['ci95'][0]:.3f}, {iqm['ci95'][1]:.3f}] |")
+        lines.append("")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "comparison.json").write_text(json.dumps(result, indent=1) + "\n")
+    (out / "comparison.md").write_text("\n".join(lines))
+    return result

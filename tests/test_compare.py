@@ -1,0 +1,65 @@
+"""``handover compare``: paired McNemar, the false-release breakdown, skipped suites, the report;
+and the training figures (learning curves, rliable's IQM)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from eval.compare import compare, event_at_release, mcnemar_exact
+from handover_gym.suites import load_suite
+
+
+def _record(policy, index, status, release_time_s=None, scenario=None):
+    return {"policy": policy, "index": index, "status": status, "release_time_s": release_time_s,
+            "scenario": scenario}
+
+
+def test_mcnemar_counts_only_discordant_pairs_and_is_exact():
+    # success: the policy wins 9 pairs, loses 1, 5 pairs agree; exact two-sided p = 2 * P(X <= 1 | 10, 1/2)
+    records = []
+    for i in range(15):
+        mine = "handover" if i < 9 or i >= 10 else "missed_handover"
+        theirs = "handover" if i >= 9 else "missed_handover"
+        records += [_record("agent", i, mine), _record("gmm-bayes", i, theirs)]
+    tests = mcnemar_exact(records, "agent")
+    assert (tests["success"]["policy_only"], tests["success"]["reference_only"]) == (9, 1)
+    assert tests["success"]["p"] == pytest.approx(2 * 11 / 2 ** 10)
+    assert tests["drop"] == {"policy_only": 0, "reference_only": 0, "p": 1.0}
+
+
+def test_false_release_is_attributed_to_the_event_in_progress():
+    scenario = next(s for s in load_suite("paper") if s.events)
+    event = scenario.events[0]
+    record = _record("x", 0, "false_release", event.start + event.duration / 2, scenario.to_dict())
+    assert event_at_release(record) == event.type
+    record["release_time_s"] = 0.0 if event.start > 0 else event.end + 1e-3
+    assert event.type not in event_at_release(record).split("+")
+
+
+def test_compare_writes_the_report_and_skips_missing_suites_loudly(tmp_path, capsys):
+    result = compare(tmp_path, ["never", "threshold", "gmm-bayes"], suites=("paper", "no-such-suite"),
+                     episodes=2, workers=1, sweep=False)
+    assert result["skipped_suites"] == ["no-such-suite"]
+    assert "no-such-suite" in capsys.readouterr().err
+    report = (tmp_path / "comparison.md").read_text()
+    assert "### paper" in report and "no-such-suite" in report
+    assert set(result["mcnemar"]["paper"]) == {"never", "threshold"}
+    assert json.loads((tmp_path / "comparison.json").read_text())["summaries"]["paper"]["never"]["episodes"] == 2
+
+
+def test_iqm_and_learning_curves(tmp_path):
+    from train.curves import iqm_intervals, plot_learning_curves
+
+    scores = {"a": np.array([0.1, 0.2, 0.3, 0.4, 0.9, 1.0, 0.0, 0.5])}
+    iqm = iqm_intervals(scores)["a"]
+    assert iqm["iqm"] == pytest.approx(np.mean(np.sort(scores["a"])[2:6]))  # the middle half
+    assert iqm["ci95"][0] < iqm["iqm"] < iqm["ci95"][1] and iqm["runs"] == 8
+    for seed in (0, 1):
+        run = tmp_path / "ppo" / f"seed-{seed}"
+        run.mkdir(parents=True)
+        (run / "evaluations.jsonl").write_text("".join(
+            json.dumps({"timesteps": t, "success_rate": 0.3 + 0.1 * seed + t / 1e5}) + "\n" for t in (1000, 2000)))
+    table = plot_learning_curves({"ppo": tmp_path / "ppo"}, tmp_path / "curves.png")
+    assert table["ppo"]["seed-1"] == [[1000, pytest.approx(0.41)], [2000, pytest.approx(0.42)]]
+    assert (tmp_path / "curves.png").stat().st_size > 1000

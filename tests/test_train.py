@@ -1,0 +1,190 @@
+"""The learned-agent layer: training, resuming, the adapter, selection on validation only, the
+classifier and the learning-curve figures (each test a few seconds: a few hundred env steps)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from handover_gym.env import ShadowHandoverEnv
+from handover_gym.suites import load_suite
+from train import ENV_ID
+from train.agents import AgentPolicy, load_model, make_agent
+from train.selection import evaluate_on_validation, validation_scenarios
+from train.train import CONFIG_DIR, CONFIG_FILES, load_config, train
+
+TINY = {  # a few hundred steps, one in-process env (PPO keeps two workers: the SubprocVecEnv path)
+    "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
+    "dqn": {"n_envs": 1, "learning_starts": 50, "buffer_size": 2000, "train_freq": 4, "target_update_interval": 100},
+    "recurrent-ppo": {"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1},
+}
+TINY_SETTINGS = {"eval_freq": 1000, "eval_episodes": 1, "checkpoint_freq": 200}
+
+
+def tiny_config(algo: str, tmp_path: Path) -> Path:
+    data = yaml.safe_load((CONFIG_DIR / CONFIG_FILES[algo]).read_text())
+    data[ENV_ID].update(TINY[algo])
+    data["handover_train"].update(TINY_SETTINGS)
+    path = tmp_path / f"{algo}.yml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def episode_observations(steps: int, seed: int = 3) -> list[np.ndarray]:
+    env = ShadowHandoverEnv()
+    observation, _ = env.reset(seed=seed)
+    observations = [observation]
+    for _ in range(steps - 1):
+        observation, *_ = env.step(0)
+        observations.append(observation)
+    return observations
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """Each algorithm trained 300 steps: {algo: run directory}."""
+    runs = {}
+    for algo in TINY:
+        root = tmp_path_factory.mktemp(algo)
+        info = train(algo, 0, 300, root / "run", tiny_config(algo, root))
+        assert info["steps"] >= 300
+        runs[algo] = root / "run"
+    return runs
+
+
+@pytest.mark.parametrize("algo", list(TINY))
+def test_each_algorithm_trains_and_saves(trained, algo):
+    run = trained[algo]
+    for name in ("final.zip", "best.zip", "train.json", "evaluations.jsonl"):
+        assert (run / name).exists(), name
+    log = [json.loads(line) for line in (run / "evaluations.jsonl").read_text().splitlines()]
+    assert len(log) == 1 and log[0]["timesteps"] >= 300 and log[0]["episodes"] == 1  # the closing evaluation
+    assert len(list((run / "checkpoints").glob("model_*_steps.zip"))) == 1  # older ones pruned
+
+
+def test_release_prior_starts_the_policy_cautious(tmp_path):
+    from train.train import build_model, make_vec_env_for
+
+    hyperparams, settings = load_config("ppo", tiny_config("ppo", tmp_path))
+    hyperparams["n_envs"] = 1
+    env = make_vec_env_for(hyperparams, 0)
+    model = build_model("ppo", hyperparams, settings, env, 0)
+    obs = torch.as_tensor(np.stack([np.tile(o, 4) for o in episode_observations(20)]))
+    p_release = model.policy.get_distribution(obs).distribution.probs[:, 1].detach().numpy()
+    assert np.allclose(p_release, settings["release_prior"], rtol=0.2)
+    env.close()
+
+
+def _sb3_stacked(observations: list[np.ndarray], frames: int) -> list[np.ndarray]:
+    """The observations as SB3's VecFrameStack stacks them for one env (no episode end)."""
+    from gymnasium import spaces
+    from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+    stacker = StackedObservations(1, frames, spaces.Box(-np.inf, np.inf, (31,), np.float32))
+    stacked = [stacker.reset(observations[0][None])[0].copy()]
+    for o in observations[1:]:
+        stacked.append(stacker.update(o[None], np.array([False]), [{}])[0][0].copy())
+    return stacked
+
+
+@pytest.mark.parametrize("algo", ["ppo", "dqn"])
+def test_saved_agent_loads_without_env_and_acts_as_model_predict(trained, algo, tmp_path):
+    model = load_model(algo, trained[algo] / "final.zip")
+    observations = episode_observations(60)
+    stacked = _sb3_stacked(observations, 4)
+    # move the decision boundary to the middle of these states so that both actions occur
+    with torch.no_grad():
+        x = torch.as_tensor(np.stack(stacked))
+        if algo == "ppo":
+            head = model.policy.action_net
+            scores = model.policy.get_distribution(x).distribution.logits
+        else:
+            head = model.policy.q_net.q_net[-1]
+            scores = model.policy.q_net(x)
+        head.bias[1] -= float(torch.median(scores[:, 1] - scores[:, 0]))
+    model.save(tmp_path / "agent.zip")
+    expected = [int(model.predict(s, deterministic=True)[0]) for s in stacked]
+    assert 0 < sum(expected) < len(expected)
+    agent = make_agent(f"{algo}:{tmp_path / 'agent.zip'}")
+    assert agent.name == f"{algo}:{tmp_path / 'agent.zip'}"
+    for _ in range(2):  # and again after a reset: the frame stack starts afresh
+        agent.reset()
+        assert [agent.act(o) for o in observations] == expected
+
+
+def test_recurrent_state_is_reset_per_episode(trained):
+    policy = AgentPolicy(load_model("recurrent-ppo", trained["recurrent-ppo"] / "final.zip"), "recurrent-ppo")
+    first, second = episode_observations(40, seed=3), episode_observations(40, seed=4)
+    fresh = AgentPolicy(policy.model, "fresh")
+    for o in second[:5]:
+        fresh.act(o)
+    for o in first:
+        policy.act(o)
+    carried = tuple(np.copy(s) for s in policy.state)  # (hidden, cell) of the LSTM
+    policy.reset()
+    for o in second[:5]:
+        policy.act(o)
+    for mine, theirs in zip(policy.state, fresh.state):
+        np.testing.assert_array_equal(mine, theirs)
+    # the check is sensitive: carrying the first episode's state over would give another state
+    stale = AgentPolicy(policy.model, "stale")
+    stale.state, stale.episode_start = carried, np.zeros(1, bool)
+    for o in second[:5]:
+        stale.act(o)
+    assert not np.allclose(stale.state[0], fresh.state[0])
+
+
+def test_resume_continues_from_the_last_checkpoint_with_the_replay_buffer(trained, tmp_path):
+    import shutil
+
+    run = tmp_path / "dqn"
+    shutil.copytree(trained["dqn"], run)
+    info = train("dqn", 0, 500, run, tiny_config("dqn", tmp_path))
+    assert info["resumed_from"] == "model_300_steps.zip" and info["steps"] >= 500
+    log = [json.loads(line)["timesteps"] for line in (run / "evaluations.jsonl").read_text().splitlines()]
+    assert log == sorted(log) and len(log) == len(set(log)) and log[-1] >= 500
+    model = load_model("dqn", run / "checkpoints" / f"model_{info['steps']}_steps.zip")
+    model.load_replay_buffer(run / "checkpoints" / f"replay_buffer_{info['steps']}_steps.pkl")
+    assert model.replay_buffer.size() == info["steps"]  # the 300 steps before the kill are kept
+
+
+def test_selection_reads_only_the_validation_suite():
+    assert len(validation_scenarios(episodes=3)) == 3
+    for other in ("test", "paper", "holdout-objects", "noise-stress", "receivers", "unintended-grasps"):
+        with pytest.raises(ValueError, match="only 'validation'"):
+            validation_scenarios(other)
+        with pytest.raises(ValueError, match="only 'validation'"):
+            evaluate_on_validation(lambda: None, lambda o: 0, 1, suite=other)
+
+
+def test_selection_scores_the_statuses_of_the_suite_episodes():
+    result = evaluate_on_validation(lambda: None, lambda o: 0, 3)
+    expected_held = sum(s.pull is None for s in load_suite("validation")[:3])
+    assert result["statuses"].get("held", 0) == expected_held
+    assert result["success_rate"] == pytest.approx(expected_held / 3)
+
+
+def test_smoke_trained_agent_plays_paper_episodes_through_the_harness(trained, tmp_path):
+    from eval.harness import evaluate
+
+    name = f"ppo:{trained['ppo'] / 'best.zip'}"
+    summary = evaluate(load_suite("paper")[:2], [name], tmp_path, workers=1, progress=False)
+    assert summary[name]["episodes"] == 2
+
+
+def test_classifier_round_trip_and_label(tmp_path):
+    from train.classifier import ClassifierPolicy, collect, fit, release_is_right
+
+    assert release_is_right({"pull_in_progress": True}) and not release_is_right({"pull_in_progress": False})
+    inputs, labels = collect(2)
+    assert inputs.shape == (len(labels), 4 * 31) and 0 < labels.mean() < 1
+    net, mean, std = fit(inputs[:300], labels[:300])
+    policy = ClassifierPolicy(net, mean, std, 4, 0.5)
+    policy.save(tmp_path / "classifier.pt", {})
+    loaded = ClassifierPolicy.load(tmp_path / "classifier.pt")
+    observations = episode_observations(30)
+    policy.reset(), loaded.reset()
+    assert [policy.probability(o) for o in observations] == [loaded.probability(o) for o in observations]

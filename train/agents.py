@@ -1,0 +1,101 @@
+"""Trained agents as release policies (``handover_gym.policy.ReleasePolicy``).
+
+``AgentPolicy`` wraps a Stable-Baselines3 model loaded from its zip without any env: at
+``reset`` it clears the recurrent state (RecurrentPPO's LSTM) and the frame stack; ``act`` feeds
+the observation alone (stacked as ``VecFrameStack`` stacks it during training, when the model was
+trained on stacked frames) to ``model.predict(..., deterministic=True)``.
+
+Names: ``ppo``, ``dqn``, ``recurrent-ppo`` and ``classifier`` load the shipped files in
+``train/agents/`` (package data); ``ppo:PATH``, ``dqn:PATH``, ``recurrent-ppo:PATH`` and
+``classifier:PATH`` load a file of a run (``runs/ppo-0/best.zip``, ``runs/classifier/classifier.pt``).
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+
+import numpy as np
+
+from handover_gym.observations import FEATURES_DIM
+
+AGENTS = ("ppo", "dqn", "recurrent-ppo", "classifier")
+SB3_ALGOS = ("ppo", "dqn", "recurrent-ppo")
+
+
+def algo_class(algo: str):
+    """The SB3 class of an algorithm name."""
+    if algo == "ppo":
+        from stable_baselines3 import PPO
+
+        return PPO
+    if algo == "dqn":
+        from stable_baselines3 import DQN
+
+        return DQN
+    if algo == "recurrent-ppo":
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO
+    raise ValueError(f"algo must be one of {SB3_ALGOS}, got {algo!r}")
+
+
+def shipped_path(name: str) -> Path:
+    """The shipped file of an agent name (``train/agents/<name>.zip``, the classifier's ``.pt``)."""
+    suffix = ".pt" if name == "classifier" else ".zip"
+    return Path(str(importlib.resources.files("train") / "agents" / f"{name}{suffix}"))
+
+
+class AgentPolicy:
+    """A trained SB3 model as a ``ReleasePolicy``; ``name`` is the name it was asked for."""
+
+    def __init__(self, model, name: str):
+        self.model, self.name = model, name
+        shape = model.observation_space.shape
+        # VecFrameStack concatenates frames along the last axis, oldest first
+        self.frames = shape[-1] // FEATURES_DIM if len(shape) == 1 else 1
+        self.recurrent = hasattr(model.policy, "lstm_actor")
+        self.reset()
+
+    def reset(self) -> None:
+        self.state = None
+        self.episode_start = np.ones((1,), dtype=bool)
+        self.stack = np.zeros(self.model.observation_space.shape, dtype=np.float32)
+
+    def act(self, observation: np.ndarray) -> int:
+        observation = np.asarray(observation, dtype=np.float32)
+        if self.frames > 1:
+            width = observation.shape[-1]
+            self.stack = np.roll(self.stack, -width, axis=-1)
+            self.stack[..., -width:] = observation
+            observation = self.stack
+        if self.recurrent:
+            action, self.state = self.model.predict(observation, state=self.state,
+                                                    episode_start=self.episode_start, deterministic=True)
+            self.episode_start = np.zeros((1,), dtype=bool)
+        else:
+            action, _ = self.model.predict(observation, deterministic=True)
+        return int(action)
+
+
+def load_model(algo: str, path: Path | str):
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"{algo}: no trained agent at {path}")
+    return algo_class(algo).load(path, device="cpu")
+
+
+def make_agent(name: str):
+    """A learned release policy by name: ``AGENT`` (shipped) or ``AGENT:PATH``."""
+    base, sep, path = name.partition(":")
+    if base not in AGENTS or (sep and not path):
+        raise ValueError(f"agent must be one of {AGENTS}, optionally AGENT:PATH, got {name!r}")
+    file = Path(path) if sep else shipped_path(base)
+    if base == "classifier":
+        from train.classifier import ClassifierPolicy
+
+        policy = ClassifierPolicy.load(file)
+    else:
+        policy = AgentPolicy(load_model(base, file), name)
+    policy.name = name
+    return policy

@@ -1,0 +1,28 @@
+# DQN on the `features` observation, rl-zoo3's format (python -m rl_zoo3.train --algo dqn
+# --env handover_gym/ShadowHandover-v0 --gym-packages handover_gym --conf-file train/configs/dqn.yml)
+handover_gym/ShadowHandover-v0:
+  policy: MlpPolicy
+  n_envs: 2
+  n_timesteps: !!float 1.2e5
+  env_wrapper: train.wrappers.CollapseAfterRelease
+  env_kwargs: {observation: features}
+  frame_stack: 4
+  buffer_size: 100000       # ~250 episodes; 124 floats x 2 per transition: ~100 MB checkpointed, fits
+  learning_starts: 5000
+  batch_size: 64
+  train_freq: 4
+  gradient_steps: 1
+  target_update_interval: 2000
+  gamma: 0.995
+  learning_rate: !!float 5e-4
+  # epsilon-greedy releases with p = eps / 2 per step: start at 0.01 per step (see train.py)
+  exploration_initial_eps: 0.02
+  exploration_final_eps: 0.004
+  exploration_fraction: 0.5
+  policy_kwargs: {net_arch: [64, 64]}
+handover_train:
+  release_prior: 0.005       # unused by DQN (its exploration is epsilon's); kept for the schema
+  release_q_offset: 1.0
+  eval_freq: 10000
+  eval_episodes: 40
+  checkpoint_freq: 10000

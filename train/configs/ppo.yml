@@ -1,0 +1,23 @@
+# PPO on the `features` observation, rl-zoo3's format (python -m rl_zoo3.train --algo ppo
+# --env handover_gym/ShadowHandover-v0 --gym-packages handover_gym --conf-file train/configs/ppo.yml)
+handover_gym/ShadowHandover-v0:
+  policy: MlpPolicy
+  n_envs: 2               # the machine's 2 cores
+  n_timesteps: !!float 1.2e5
+  env_wrapper: train.wrappers.CollapseAfterRelease
+  env_kwargs: {observation: features}
+  frame_stack: 4          # 4 windows (40 ms apart): how the load evolves over the last 0.08 s
+  n_steps: 1024           # x 2 envs = ~5 episodes per worker per update
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.995            # horizon ~200 steps = 2 s, the pull's patience
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  ent_coef: 0.0           # exploration comes from the release prior, not from entropy
+  policy_kwargs: {net_arch: [64, 64]}
+# read by train/train.py only (rl-zoo3 reads the env id's entry); see its module docstring
+handover_train:
+  release_prior: 0.005
+  eval_freq: 10000
+  eval_episodes: 40
+  checkpoint_freq: 10000

@@ -1,0 +1,22 @@
+# RecurrentPPO (sb3-contrib) on the `features` observation, rl-zoo3's format (python -m
+# rl_zoo3.train --algo ppo_lstm --env handover_gym/ShadowHandover-v0 --gym-packages handover_gym
+# --conf-file train/configs/recurrent_ppo.yml): the LSTM sees how forces evolve, no frame stack
+handover_gym/ShadowHandover-v0:
+  policy: MlpLstmPolicy
+  n_envs: 2
+  n_timesteps: !!float 8e4
+  env_wrapper: train.wrappers.CollapseAfterRelease
+  env_kwargs: {observation: features}
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 5
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64], lstm_hidden_size: 32}
+handover_train:
+  release_prior: 0.005
+  eval_freq: 10000
+  eval_episodes: 40
+  checkpoint_freq: 10000

@@ -1,0 +1,82 @@
+"""Learning curves and across-seed figures of training runs.
+
+A run directory is what ``train.train`` writes (``evaluations.jsonl``, ``train.json``); an
+algorithm's seeds are ``DIR/seed-S`` (``train.py --seeds``).  ``plot_learning_curves`` draws the
+validation success against env steps, one line per seed; ``iqm_intervals`` gives the interquartile
+mean across runs with stratified-bootstrap 95 % intervals (``rliable``, Agarwal et al., NeurIPS 2021:
+the figures it recommends for few-seed RL results).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from train.selection import read_log
+
+BOOTSTRAP_REPS = 2000  # rliable's examples use 2000-50000; 2000 keeps the report to seconds
+
+
+def seed_runs(run_dir: Path | str) -> dict[str, Path]:
+    """``{"seed-S": path}`` of a multi-seed directory, or ``{name: run_dir}`` of a single run."""
+    run_dir = Path(run_dir)
+    seeds = sorted(p for p in run_dir.glob("seed-*") if (p / "evaluations.jsonl").exists())
+    if seeds:
+        return {p.name: p for p in seeds}
+    if (run_dir / "evaluations.jsonl").exists():
+        return {run_dir.name: run_dir}
+    raise ValueError(f"{run_dir}: no evaluations.jsonl in it nor in any seed-*/ below it")
+
+
+def run_algo(run: Path) -> str:
+    return json.loads((run / "train.json").read_text())["algo"]
+
+
+def curve_table(run_dirs: dict[str, Path]) -> dict[str, dict[str, list[list[float]]]]:
+    """``{label: {seed: [[steps, success_rate], ...]}}`` of every run."""
+    return {label: {seed: [[e["timesteps"], e["success_rate"]] for e in read_log(path / "evaluations.jsonl")]
+                    for seed, path in seed_runs(run_dir).items()}
+            for label, run_dir in run_dirs.items()}
+
+
+def plot_learning_curves(run_dirs: dict[str, Path], out_png: Path, reference: dict[str, float] | None = None) -> dict:
+    """Validation success against env steps, all seeds of every run; ``reference``: horizontal
+    lines (e.g. ``never``'s success on the same slice).  Returns the plotted numbers."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    table = curve_table(run_dirs)
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for k, (label, seeds) in enumerate(table.items()):
+        for j, (seed, points) in enumerate(seeds.items()):
+            steps, success = zip(*points) if points else ((), ())
+            ax.plot(steps, success, color=f"C{k}", alpha=0.85, label=label if j == 0 else None)
+    for name, value in (reference or {}).items():
+        ax.axhline(value, color="grey", linestyle="--", linewidth=1)
+        ax.annotate(name, (0, value), color="grey", fontsize=8, va="bottom")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("validation success (handover or held)")
+    ax.set_ylim(0, 1)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=120)
+    plt.close(fig)
+    return table
+
+
+def iqm_intervals(scores: dict[str, np.ndarray], seed: int = 0) -> dict[str, dict]:
+    """``{name: {"iqm", "ci95": [lo, hi], "runs"}}`` of a (runs, tasks) score matrix per name."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    matrices = {name: np.asarray(s, dtype=float).reshape(len(s), -1) for name, s in scores.items()}
+    np.random.seed(seed)  # rliable's bootstrap draws from numpy's global generator
+    point, interval = rly.get_interval_estimates(matrices, lambda x: np.array([metrics.aggregate_iqm(x)]),
+                                                 reps=BOOTSTRAP_REPS)
+    return {name: {"iqm": float(point[name][0]), "ci95": [float(interval[name][0, 0]), float(interval[name][1, 0])],
+                   "runs": int(matrices[name].shape[0])} for name in matrices}

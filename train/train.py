@@ -1,0 +1,306 @@
+"""Train a learned release policy: ``python train/train.py --algo ppo --seed 0 --steps N --out runs/ppo-0``.
+
+Reads the algorithm's hyperparameters from ``train/configs/<algo>.yml`` (rl-zoo3's format: the env
+id as key; ``policy``, ``n_envs``, ``n_timesteps``, ``env_wrapper``, ``env_kwargs``, ``frame_stack``
+and ``policy_kwargs`` as rl-zoo3 reads them, every other key an argument of the SB3 algorithm), and
+this script's own settings from the file's ``handover_train`` entry (rl-zoo3 ignores it).  Trains on
+``n_envs`` ``SubprocVecEnv`` workers of ``train.ENV_ID`` and writes into ``--out``:
+
+==================  =============================================================================
+file                content
+==================  =============================================================================
+checkpoints/        ``model_<steps>_steps.zip`` every ``checkpoint_freq`` steps (DQN: its replay
+                    buffer beside it); a run restarted with the same ``--out`` resumes from the last
+evaluations.jsonl   one line per validation evaluation (``train.selection``): steps, success rate,
+                    statuses, wall time; the learning curve and the resume's eval history
+best.zip            the checkpoint of the best validation success so far (model selection)
+final.zip           the model at the end of training
+train.json          the config, the seed, the steps, wall time, env steps/s, share of time in the env
+==================  =============================================================================
+
+## The hard parts, and what this script does about them
+
+* **The release is irreversible and the reward comes once.**  The env's reward is zero until the
+  outcome (``RewardSpec``); after a release every action is ignored.  ``env_wrapper:
+  train.wrappers.CollapseAfterRelease`` (training only) plays the steps after a release inside the
+  release step, so the outcome's reward lands on the decision that caused it.  The episode's return
+  is unchanged; evaluation always plays the unchanged env through the harness.
+* **Exploration.**  A policy releasing with p = ½ per 10 ms step lets go in the first few samples
+  and never meets a pull (≈ 390 steps per episode, the pull from about step 200).  ``release_prior``
+  sets the initial probability of releasing per step: PPO's and RecurrentPPO's release logit bias is
+  set to logit(p) (their action head starts with near-zero weights, so p holds in every state), and
+  DQN's epsilon-greedy exploration releases with p = ε/2 per step, so its ``exploration_*_eps`` are
+  chosen small and its release Q-value bias starts ``release_q_offset`` below the hold's, so that
+  the greedy policy starts by holding.  The prior is chosen so that an untrained policy still often
+  survives to a pull and then releases during it (with p = 0.005: P(no release in 200 steps) = 0.37,
+  P(release in the following 125 pull steps) = 0.47).
+* **Model selection on validation only**: every ``eval_freq`` steps the deterministic policy plays
+  the first ``eval_episodes`` scenarios of the ``validation`` suite (``train.selection``, which
+  refuses any other suite); the best is kept as ``best.zip``.
+* **Resumable**: restarted with the same ``--out``, a run loads the last checkpoint (and DQN's replay
+  buffer), its step count and its evaluation history (best score, next evaluation step), and
+  trains the remaining steps.  The RNG streams are not restored, so a resumed run is not bit-for-bit
+  the uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+if __package__ in (None, ""):  # run as a script: python train/train.py
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from train import ENV_ID, VEC_ENV_ID
+from train.agents import SB3_ALGOS, AgentPolicy, algo_class
+from train.selection import evaluate_on_validation, read_log
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+CONFIG_FILES = {"ppo": "ppo.yml", "dqn": "dqn.yml", "recurrent-ppo": "recurrent_ppo.yml"}
+TRAIN_SECTION = "handover_train"
+# rl-zoo3 keys this script applies itself; every other key of the env's entry goes to the algorithm
+ZOO_KEYS = ("policy", "n_envs", "n_timesteps", "env_wrapper", "env_kwargs", "frame_stack", "policy_kwargs")
+TRAIN_DEFAULTS = {
+    "release_prior": 0.005,  # see the module docstring: survives to the pull, then releases in it
+    "release_q_offset": 1.0,  # DQN: one reward unit, the gap between a good and a bad outcome
+    "eval_freq": 10_000,  # env steps between validation evaluations (~25 episodes of training)
+    "eval_episodes": 40,  # validation scenarios per evaluation (~15 s on one core)
+    "checkpoint_freq": 10_000,
+}
+LOG_FILE, BEST_FILE, FINAL_FILE, INFO_FILE, CHECKPOINTS = (
+    "evaluations.jsonl", "best.zip", "final.zip", "train.json", "checkpoints")
+
+
+def load_config(algo: str, path: Path | None = None) -> tuple[dict, dict]:
+    """(the env's hyperparameters, this script's settings) of an algorithm's YAML file."""
+    if algo not in SB3_ALGOS:
+        raise ValueError(f"algo must be one of {SB3_ALGOS}, got {algo!r}")
+    data = yaml.safe_load((path or CONFIG_DIR / CONFIG_FILES[algo]).read_text())
+    if ENV_ID not in data:
+        raise ValueError(f"{path or CONFIG_FILES[algo]}: no entry for {ENV_ID!r} (keys: {sorted(data)})")
+    settings = dict(TRAIN_DEFAULTS)
+    unknown = sorted(set(data.get(TRAIN_SECTION, {})) - set(TRAIN_DEFAULTS))
+    if unknown:
+        raise ValueError(f"{TRAIN_SECTION}: unknown key(s) {unknown}; allowed keys are {list(TRAIN_DEFAULTS)}")
+    settings.update(data.get(TRAIN_SECTION, {}))
+    return dict(data[ENV_ID]), settings
+
+
+def _import_object(dotted: str):
+    module, _, name = dotted.rpartition(".")
+    return getattr(__import__(module, fromlist=[name]), name)
+
+
+def make_vec_env_for(hyperparams: dict, seed: int):
+    """``n_envs`` workers (``SubprocVecEnv``; in-process when 1) of the env, wrapped as configured."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecFrameStack
+
+    n_envs = int(hyperparams.get("n_envs", 1))
+    wrapper = hyperparams.get("env_wrapper")
+    vec = make_vec_env(VEC_ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=hyperparams.get("env_kwargs") or {},
+                       wrapper_class=_import_object(wrapper) if wrapper else None,
+                       vec_env_cls=SubprocVecEnv if n_envs > 1 else DummyVecEnv)
+    if hyperparams.get("frame_stack"):
+        vec = VecFrameStack(vec, int(hyperparams["frame_stack"]))
+    return vec
+
+
+def set_release_prior(model, algo: str, settings: dict) -> None:
+    """Start the policy cautious (module docstring, Exploration): p(release) per step = release_prior."""
+    import torch
+
+    p = float(settings["release_prior"])
+    if not 0.0 < p < 0.5:
+        raise ValueError(f"release_prior must be in (0, 0.5), got {p}")
+    with torch.no_grad():
+        if algo == "dqn":
+            for net in (model.policy.q_net, model.policy.q_net_target):
+                head = net.q_net[-1]
+                head.bias[1] = head.bias[0] - float(settings["release_q_offset"])
+        else:
+            head = model.policy.action_net
+            head.bias[0], head.bias[1] = 0.0, float(np.log(p / (1.0 - p)))
+
+
+def build_model(algo: str, hyperparams: dict, settings: dict, env, seed: int):
+    kwargs = {k: v for k, v in hyperparams.items() if k not in ZOO_KEYS}
+    model = algo_class(algo)(hyperparams.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", verbose=0,
+                             policy_kwargs=hyperparams.get("policy_kwargs"), **kwargs)
+    set_release_prior(model, algo, settings)
+    return model
+
+
+def latest_checkpoint(out: Path) -> Path | None:
+    found = sorted((out / CHECKPOINTS).glob("model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
+    return found[-1] if found else None
+
+
+def _buffer_path(checkpoint: Path) -> Path:
+    return checkpoint.with_name(checkpoint.stem.replace("model_", "replay_buffer_") + ".pkl")
+
+
+def save_checkpoint(model, algo: str, out: Path) -> Path:
+    """``checkpoints/model_<steps>_steps.zip`` (and DQN's replay buffer beside it); older ones are
+    deleted, since a replay buffer weighs ~100 MB and only the last checkpoint is ever resumed."""
+    folder = out / CHECKPOINTS
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"model_{model.num_timesteps}_steps.zip"
+    model.save(path)
+    if algo == "dqn":
+        model.save_replay_buffer(_buffer_path(path))
+    for old in folder.glob("*"):
+        if old.name not in (path.name, _buffer_path(path).name):
+            old.unlink()
+    return path
+
+
+def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class ValidationCallback(BaseCallback):
+        """Every ``eval_freq`` env steps: the deterministic policy on the validation slice; the
+        best kept as ``best.zip``; each result appended to ``evaluations.jsonl``."""
+
+        def __init__(self):
+            super().__init__()
+            history = read_log(out / LOG_FILE)
+            self.best = max((e["success_rate"] for e in history), default=-1.0)
+            self.next_eval = (history[-1]["timesteps"] if history else 0) + settings["eval_freq"]
+            self.eval_s = 0.0
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next_eval:
+                self.evaluate()
+                self.next_eval += settings["eval_freq"]
+            return True
+
+        def evaluate(self) -> None:
+            started = time.perf_counter()
+            policy = AgentPolicy(self.model, algo)
+            result = evaluate_on_validation(policy.reset, policy.act, settings["eval_episodes"], env_kwargs)
+            self.eval_s += time.perf_counter() - started
+            entry = {"timesteps": int(self.num_timesteps), **result, "wall_s": time.time()}
+            if result["success_rate"] > self.best:
+                self.best = result["success_rate"]
+                self.model.save(out / BEST_FILE)
+            with (out / LOG_FILE).open("a") as f:
+                f.write(json.dumps(entry) + "\n")
+
+    class RolloutTimer(BaseCallback):
+        """Wall time spent collecting rollouts (env stepping and the policy's forward pass)."""
+
+        def __init__(self):
+            super().__init__()
+            self.rollout_s, self._started = 0.0, None
+
+        def _on_rollout_start(self) -> None:
+            self._started = time.perf_counter()
+
+        def _on_rollout_end(self) -> None:
+            self.rollout_s += time.perf_counter() - self._started
+
+        def _on_step(self) -> bool:
+            return True
+
+    class Checkpointer(BaseCallback):
+        """Every ``checkpoint_freq`` env steps: ``save_checkpoint``."""
+
+        def _on_training_start(self) -> None:
+            every = settings["checkpoint_freq"]
+            self.next_save = (self.num_timesteps // every + 1) * every
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next_save:
+                save_checkpoint(self.model, algo, out)
+                self.next_save = (self.num_timesteps // settings["checkpoint_freq"] + 1) * settings["checkpoint_freq"]
+            return True
+
+    return ValidationCallback(), RolloutTimer(), Checkpointer()
+
+
+def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path | None = None) -> dict:
+    """Train (or resume) one run; returns what ``train.json`` holds."""
+    import torch
+
+    torch.set_num_threads(1)  # 2 cores: one for the env workers' physics, one for the learner
+    out = Path(out)
+    hyperparams, settings = load_config(algo, config)
+    steps = int(steps if steps is not None else float(hyperparams["n_timesteps"]))
+    if steps < 1:
+        raise ValueError(f"steps must be >= 1, got {steps}")
+    out.mkdir(parents=True, exist_ok=True)
+    env = make_vec_env_for(hyperparams, seed)
+    checkpoint = latest_checkpoint(out)
+    if checkpoint is None:
+        model = build_model(algo, hyperparams, settings, env, seed)
+    else:
+        model = algo_class(algo).load(checkpoint, env=env, device="cpu")
+        if algo == "dqn" and _buffer_path(checkpoint).exists():
+            model.load_replay_buffer(_buffer_path(checkpoint))
+    validation, timer, saver = _callbacks(algo, settings, out, hyperparams.get("env_kwargs") or {})
+    started_steps, started = model.num_timesteps, time.perf_counter()
+    if steps > model.num_timesteps:
+        model.learn(total_timesteps=steps - model.num_timesteps, callback=[validation, timer, saver],
+                    reset_num_timesteps=checkpoint is None)
+    if not (out / LOG_FILE).exists() or read_log(out / LOG_FILE)[-1]["timesteps"] < model.num_timesteps:
+        validation.evaluate()  # the last steps always get an evaluation
+    wall_s = time.perf_counter() - started
+    model.save(out / FINAL_FILE)
+    save_checkpoint(model, algo, out)
+    env.close()
+    trained = model.num_timesteps - started_steps
+    info = {"algo": algo, "seed": seed, "env_id": ENV_ID, "steps": int(model.num_timesteps),
+            "resumed_from": None if checkpoint is None else checkpoint.name, "hyperparams": hyperparams,
+            "settings": settings, "wall_s_this_session": wall_s,
+            "env_steps_per_s": trained / max(wall_s - validation.eval_s, 1e-9),
+            "rollout_fraction": timer.rollout_s / max(wall_s - validation.eval_s, 1e-9),
+            "validation_eval_s": validation.eval_s, "best_success_rate": validation.best}
+    (out / INFO_FILE).write_text(json.dumps(info, indent=2) + "\n")
+    return info
+
+
+def parse_seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise ValueError(f"seeds must be comma-separated integers, got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be non-empty and without repeats, got {text!r}")
+    return seeds
+
+
+def run(args: argparse.Namespace) -> dict:
+    """``--seed S --out DIR`` trains one run in DIR; ``--seeds 0,1,2 --out DIR`` one per seed, one
+    after the other, in DIR/seed-S."""
+    if args.seeds:
+        return {f"seed-{s}": train(args.algo, s, args.steps, Path(args.out) / f"seed-{s}", args.config)
+                for s in parse_seeds(args.seeds)}
+    return train(args.algo, args.seed, args.steps, args.out, args.config)
+
+
+def add_arguments(parser: argparse.ArgumentParser, algos: tuple[str, ...] = SB3_ALGOS) -> None:
+    parser.add_argument("--algo", required=True, choices=algos)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", default=None, help="comma-separated seeds, one run each in OUT/seed-S")
+    parser.add_argument("--steps", type=int, default=None, help="env steps (default: the config's n_timesteps)")
+    parser.add_argument("--out", type=Path, required=True, help="run directory (resumed if it holds checkpoints)")
+    parser.add_argument("--config", type=Path, default=None, help="YAML file (default: train/configs/<algo>.yml)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    add_arguments(parser)
+    print(json.dumps(run(parser.parse_args(argv)), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
