@@ -43,16 +43,24 @@ def episode_observations(steps: int, seed: int = 3) -> list[np.ndarray]:
     return observations
 
 
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    """Each algorithm trained 300 steps: {algo: run directory}."""
-    runs = {}
-    for algo in TINY:
-        root = tmp_path_factory.mktemp(algo)
+class _Runs(dict):
+    """Each algorithm trained 300 steps on first use: {algo: run directory}."""
+
+    def __init__(self, factory):
+        super().__init__()
+        self.factory = factory
+
+    def __missing__(self, algo):
+        root = self.factory.mktemp(algo)
         info = train(algo, 0, 300, root / "run", tiny_config(algo, root))
         assert info["steps"] >= 300
-        runs[algo] = root / "run"
-    return runs
+        self[algo] = root / "run"
+        return self[algo]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    return _Runs(tmp_path_factory)
 
 
 @pytest.mark.parametrize("algo", list(TINY))
