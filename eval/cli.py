@@ -126,7 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--suite", required=True, help="a suite name (paper, validation, test, holdout-objects, "
                     "noise-stress) or a JSON file of scenarios")
     ev.add_argument("--policy", required=True, help="comma-separated policy names (never, threshold, "
-                    "load-share, gmm-bayes, gmm-ml; NAME@VALUE sets the threshold)")
+                    "load-share, gmm-bayes, gmm-ml; NAME@VALUE sets the threshold; agents ppo, dqn, "
+                    "recurrent-ppo, classifier; AGENT:PATH loads a run's file)")
     ev.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
     ev.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     ev.add_argument("--seed", type=int, default=0, help="episode i uses seed + i (default 0)")

@@ -34,7 +34,10 @@ from train.selection import evaluate_on_validation
 FRAMES = 4  # as the PPO and DQN configs' frame_stack: the same information
 HIDDEN = 64
 DATA_SEED = 500_000  # far from the other seeds of the project
-THRESHOLDS = (0.5, 0.7, 0.8, 0.9, 0.95, 0.98)
+# the class-weighted loss (pos_weight ~2.3) inflates the probabilities, and a false release costs as
+# much as a missed pull while the release may come any of ~125 pull samples: the best thresholds
+# sit high (a first pilot's best was its highest candidate, 0.98), so the grid reaches 0.999
+THRESHOLDS = (0.5, 0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.999)
 EPOCHS, BATCH, LEARNING_RATE = 20, 512, 1e-3
 
 
