@@ -196,3 +196,14 @@ def test_classifier_round_trip_and_label(tmp_path):
     observations = episode_observations(30)
     policy.reset(), loaded.reset()
     assert [policy.probability(o) for o in observations] == [loaded.probability(o) for o in observations]
+
+
+def test_shipped_agents_play_paper_episodes_by_name(tmp_path):
+    from eval.harness import evaluate
+    from eval.policies import POLICIES
+    from train.agents import AGENTS, shipped_path
+
+    shipped = [name for name in AGENTS if shipped_path(name).exists()]
+    assert shipped and set(AGENTS) <= set(POLICIES)
+    summary = evaluate(load_suite("paper")[:2], shipped, tmp_path, workers=1, progress=False)
+    assert all(summary[name]["episodes"] == 2 for name in shipped)

@@ -15,7 +15,8 @@ evaluations.jsonl   one line per validation evaluation (``train.selection``): st
                     statuses, wall time; the learning curve and the resume's eval history
 best.zip            the checkpoint of the best validation success so far (model selection)
 final.zip           the model at the end of training
-train.json          the config, the seed, the steps, wall time, env steps/s, share of time in the env
+train.json          the config, the seed, the steps, wall time, training env steps/s (learner
+                    included, evaluations not), the share of that time spent collecting rollouts
 ==================  =============================================================================
 
 ## The hard parts, and what this script does about them
@@ -174,11 +175,13 @@ def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict):
             history = read_log(out / LOG_FILE)
             self.best = max((e["success_rate"] for e in history), default=-1.0)
             self.next_eval = (history[-1]["timesteps"] if history else 0) + settings["eval_freq"]
-            self.eval_s = 0.0
+            self.eval_s = self.eval_in_rollouts_s = 0.0
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next_eval:
+                started = time.perf_counter()
                 self.evaluate()
+                self.eval_in_rollouts_s += time.perf_counter() - started  # callbacks run inside rollouts
                 self.next_eval += settings["eval_freq"]
             return True
 
@@ -250,7 +253,8 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
     if steps > model.num_timesteps:
         model.learn(total_timesteps=steps - model.num_timesteps, callback=[validation, timer, saver],
                     reset_num_timesteps=checkpoint is None)
-    if not (out / LOG_FILE).exists() or read_log(out / LOG_FILE)[-1]["timesteps"] < model.num_timesteps:
+    history = read_log(out / LOG_FILE)
+    if not history or history[-1]["timesteps"] < model.num_timesteps:
         validation.evaluate()  # the last steps always get an evaluation
     wall_s = time.perf_counter() - started
     model.save(out / FINAL_FILE)
@@ -261,7 +265,7 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
             "resumed_from": None if checkpoint is None else checkpoint.name, "hyperparams": hyperparams,
             "settings": settings, "wall_s_this_session": wall_s,
             "env_steps_per_s": trained / max(wall_s - validation.eval_s, 1e-9),
-            "rollout_fraction": timer.rollout_s / max(wall_s - validation.eval_s, 1e-9),
+            "rollout_fraction": (timer.rollout_s - validation.eval_in_rollouts_s) / max(wall_s - validation.eval_s, 1e-9),
             "validation_eval_s": validation.eval_s, "best_success_rate": validation.best}
     (out / INFO_FILE).write_text(json.dumps(info, indent=2) + "\n")
     return info
