@@ -63,3 +63,11 @@ def test_iqm_and_learning_curves(tmp_path):
     table = plot_learning_curves({"ppo": tmp_path / "ppo"}, tmp_path / "curves.png")
     assert table["ppo"]["seed-1"] == [[1000, pytest.approx(0.41)], [2000, pytest.approx(0.42)]]
     assert (tmp_path / "curves.png").stat().st_size > 1000
+
+
+def test_tradeoff_figure_draws_sweeps_as_curves_and_policies_as_points(tmp_path):
+    from eval.compare import plot_tradeoff
+
+    curves = {"threshold": [(40.0, 2.0, "0.4"), (10.0, 8.0, "1.0")], "gmm-bayes": [(30.0, 3.0, "0.9")]}
+    plot_tradeoff({"ppo": (20.0, 1.0), "dqn": (15.0, 4.0)}, curves, tmp_path / "tradeoff.png")
+    assert (tmp_path / "tradeoff.png").stat().st_size > 1000
