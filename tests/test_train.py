@@ -207,3 +207,12 @@ def test_shipped_agents_play_paper_episodes_by_name(tmp_path):
     assert shipped and set(AGENTS) <= set(POLICIES)
     summary = evaluate(load_suite("paper")[:2], shipped, tmp_path, workers=1, progress=False)
     assert all(summary[name]["episodes"] == 2 for name in shipped)
+
+
+def test_seed_lists_are_checked():
+    from train.train import parse_seeds
+
+    assert parse_seeds("0,1,2") == [0, 1, 2]
+    for bad in ("", "0,0", "a,1"):
+        with pytest.raises(ValueError, match="seeds"):
+            parse_seeds(bad)
