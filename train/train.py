@@ -49,7 +49,8 @@ On that slice ``never`` scores 0.35 (it holds the 14 episodes without a pull), `
 ``threshold`` 0.75, ``gmm-bayes`` 0.80.  PPO: 0.35 up to 30k steps (it never released), then 0.55
 at 40k, 0.70 at 80k (14 handovers, 0 false releases, 12 missed), 0.675 at 100k: cautious, it
 learns to release late in the tug of war.  DQN: 0.75 at 20k, a dip to 0.55 at 40k, 0.80 at 80k
-(21 handovers, 3 false releases, 5 missed).  The supervised classifier (``train.classifier``)
+(21 handovers, 3 false releases, 5 missed).  RecurrentPPO: 0.35 at every evaluation up to 60k
+steps (it never released; not shipped; its learner takes half of the wall time).  The supervised classifier (``train.classifier``)
 reaches 0.95 on the same slice (threshold 0.995: 25 handovers, 2 false releases, 0 missed), so the observation holds the information and what the RL agents
 lack is exploration and sample size.  The learning curves are noisy (40 episodes, one seed):
 ``best.zip`` keeps the best, and the lead's runs should use 3 seeds.  For contrast, issue 10
