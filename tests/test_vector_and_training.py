@@ -1,4 +1,4 @@
-"""Vectorised environments: each sub-env is the single env with its own seed."""
+"""Vectorised environments: each sub-env is the single env with its own seed (training: tests/test_train.py)."""
 
 import gymnasium as gym
 import numpy as np
