@@ -185,12 +185,12 @@ def run_env_bench(seed: int = 0) -> dict:
     env.close()
 
     def async_rate(n: int) -> float:
-        envs = gym.make_vec("handover_gym/ShadowHandover-v0", num_envs=n, vectorization_mode="async",
+        envs = gym.make_vec("handover_gym/ShadowHandover-v1", num_envs=n, vectorization_mode="async",
                             object={"shape": "cube"})
         return _vec_rate(envs, n)
 
     def inprocess_rate() -> float:
-        envs = gym.make_vec("handover_gym/ShadowHandover-v0", num_envs=1, vectorization_mode="sync",
+        envs = gym.make_vec("handover_gym/ShadowHandover-v1", num_envs=1, vectorization_mode="sync",
                             object={"shape": "cube"})
         return _vec_rate(envs, 1)
 

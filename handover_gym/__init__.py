@@ -15,4 +15,4 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 
 from gymnasium.envs.registration import register
 
-register(id="handover_gym/ShadowHandover-v0", entry_point="handover_gym.env:ShadowHandoverEnv")
+register(id="handover_gym/ShadowHandover-v1", entry_point="handover_gym.env:ShadowHandoverEnv")

@@ -1,4 +1,4 @@
-"""``handover_gym/ShadowHandover-v0``: when should the robot hand let go?"""
+"""``handover_gym/ShadowHandover-v1``: when should the robot hand let go?"""
 
 from __future__ import annotations
 
@@ -14,14 +14,19 @@ from handover_gym.grasp import GraspBank
 from handover_gym.objects import ObjectSpec
 from handover_gym.observations import DEFAULT_WINDOW, ObservationBuilder, observation_shape
 from handover_gym.outcome import FORCE_LIMIT_N, OutcomeTracker
-from handover_gym.scenarios import PATIENCE_S, SamplerRanges, Scenario, sample
-from handover_gym.sensing import FORCE_SOURCES, make_force_source
+from handover_gym.scenarios import NOISE_SCALE_RANGE, PATIENCE_S, SamplerRanges, Scenario, check_number, sample
+from handover_gym.sensing import FORCE_SOURCES, BioTacForceSource, make_force_source
 from handover_gym.session import CONTROLLERS, GraspSession
 from handover_gym.world import PhysicsInstability
 
 _PLAIN_ACTION_TYPES = (int, np.int64, np.int32)
 RESET_OPTION_KEYS = ("scenario",)
 DEFAULT_CAMERA = {"distance": 0.42, "azimuth": 145.0, "elevation": -20.0, "lookat": np.array([0.03, -0.08, 0.43])}
+
+
+REWARD_RANGE = (-100.0, 100.0)  # any sensible scale; finite, so that returns stay numbers
+PATIENCE_RANGE_S = (0.1, 10.0)
+FORCE_LIMIT_RANGE_N = (0.1, 100.0)
 
 
 @dataclass(frozen=True)
@@ -35,6 +40,10 @@ class RewardSpec:
     drop: float = -1.0
     missed_handover: float = -1.0
     over_force: float = -1.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check_number(f"reward.{f.name}", getattr(self, f.name), *REWARD_RANGE)
 
 
 def _spec_from(kind, value, name: str):
@@ -59,8 +68,9 @@ class ShadowHandoverEnv(gym.Env):
     Under the policy runs the inner loop of Gómez Eguíluz et al. (IROS 2017): the BioTac contact
     force estimate (Eq. 1-2) fed back into the effort controller that keeps the grasp (Sec. II-A).
     A person pushes, lifts, presses or twists the object (not holding it) or grasps it and pulls it
-    out of the palm.  Releasing during a pull hands the object over; releasing at any other time
-    lets it fall.
+    out of the palm; or grips it without meaning to take it (an unintended grasp).  The person's
+    grip builds over the receiver's grip time (``person``): releasing during a pull hands the object
+    over only once the person can carry it, else it falls; releasing at any other time lets it fall.
 
     ## Action Space
 
@@ -95,9 +105,18 @@ class ShadowHandoverEnv(gym.Env):
 
     ## Episode End
 
-    ``terminated`` when the outcome is decided: ``info["outcome"]`` holds its status (``handover``,
-    ``held``, ``false_release``, ``drop``, ``missed_handover``, ``over_force``) and its figures
-    (release time, pull onset, latency, peak fingertip force, whether the object fell).
+    ``terminated`` when the outcome is decided: ``info["outcome"]`` holds its status and its figures
+    (release time, pull onset, latency, peak fingertip force, whether the object fell, the drop's
+    cause, the person's load share at the release).  The statuses (``outcome`` holds the rule):
+
+    | status | when |
+    | --- | --- |
+    | ``handover`` | released during a pull, and the person carries the object alone |
+    | ``held`` | no pull, never released, the object still in the grasp at the end |
+    | ``false_release`` | released while no pull was in progress (an unintended grasp is not a pull) |
+    | ``drop`` | the object fell with nobody holding it: the grasp failed, or released before the receiver could hold it |
+    | ``missed_handover`` | a pull not answered within the patience (or pulled out of closed fingers) |
+    | ``over_force`` | a fingertip's true contact force beyond ``force_limit_N`` |
     ``truncated`` only when the physics became unstable, with ``info["truncation_reason"]``.
 
     ## Arguments
@@ -119,6 +138,12 @@ class ShadowHandoverEnv(gym.Env):
 
     ## Version History
 
+    * v1: the receiver's grip builds over a grip time up to a capacity, and beyond it the object
+      slips (frictional pad, ``person``); a release before the person can carry the object drops
+      it (``drop_cause`` ``released_early``; ``grasp_failed`` without a release); the unintended
+      grasp event; the person's load share at the release in the outcome; a drop is a fall with
+      nobody holding the object; the episode extends so that a pull runs its patience; scenario
+      timing drawn so that no clock or event count tells a pull (``scenarios.SamplerRanges``).
     * v0: first release.
     """
 
@@ -136,10 +161,10 @@ class ShadowHandoverEnv(gym.Env):
             raise ValueError("observation 'raw' needs force_source 'biotac' (the oracle has no electrodes)")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        for key, value, lo in (("noise_scale", noise_scale, 0.0), ("patience_s", patience_s, 0.0),
-                               ("force_limit_N", force_limit_N, 0.0)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= lo:
-                raise ValueError(f"{key} must be a number >= {lo}, got {value!r}")
+        for key, value, (lo, hi) in (("noise_scale", noise_scale, NOISE_SCALE_RANGE),
+                                     ("patience_s", patience_s, PATIENCE_RANGE_S),
+                                     ("force_limit_N", force_limit_N, FORCE_LIMIT_RANGE_N)):
+            check_number(key, value, lo, hi)
         self.object_spec = None if object is None else _spec_from(ObjectSpec, object, "object")
         self.observation_mode, self.window = observation, window
         self.controller_name, self.force_source_name = controller, force_source
@@ -185,7 +210,7 @@ class ShadowHandoverEnv(gym.Env):
         session, tracker = self._session, self._tracker
         if release and session.released_at_s is None:
             session.release()
-            tracker.on_release(session.time_s)
+            tracker.on_release(session.time_s, session.person_load_share())
         try:
             session.step()
         except PhysicsInstability as err:
@@ -195,7 +220,7 @@ class ShadowHandoverEnv(gym.Env):
             return self.observations.observation(), 0.0, False, True, info
         truth = session.sample
         tracker.update(session.time_s, truth.peak_force_N, -float(truth.offset_B[2]), truth.displacement_m,
-                       truth.touching)
+                       truth.touching, truth.person_holding)
         self.observations.push(*self._sample(session.last_estimate))
         info = self._info()
         terminated = tracker.status is not None
@@ -289,22 +314,33 @@ class ShadowHandoverEnv(gym.Env):
         return self._sessions[obj]
 
     def _force_source_for(self, scenario: Scenario):
-        """The env's force source with the scenario's sensor noise and drift (times ``noise_scale``)."""
+        """The env's force source with the scenario's sensor noise and drift (times ``noise_scale``).
+
+        Built anew at every reset and handed to the session: the noise and drift are the
+        scenario's (they vary per scenario), and a BioTac array's parameters are fixed when it is
+        made.  The session is built with the oracle only because it needs some source before its
+        first reset; no episode ever runs on it."""
         params = BioTacParams(noise_scale=scenario.sensor.noise_scale * self.noise_scale,
                               drift_scale=scenario.sensor.drift_scale * self.noise_scale)
         return make_force_source(self.force_source_name, params)
 
     def _sample(self, estimate) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """(ᴮf (3, 3), ᴱf (3, 3), raw (3, 20) or None) of a force-source estimate."""
-        world = self._session.world
-        rot_E = world.data.site_xmat[world.biotac_site_ids].reshape(3, 3, 3)
-        forces_W = estimate.forces_B @ world.palm_rot_W.T
-        forces_E = (forces_W[:, None, :] @ rot_E)[:, 0, :]
-        raw = None
+        """(ᴮf (3, 3), ᴱf (3, 3), raw (3, 20) or None) of a force-source estimate: the finger's
+        force on the object in the palm and in each fingertip frame.  The BioTac source keeps its
+        ᴱf (the object's force on the tip, in the sensor frames it measured in): its negative is
+        used as it is; the oracle keeps only ᴮf, turned into each fingertip frame here."""
         source = self._session.force_source
-        if self.observation_mode == "raw":
-            pdc_delta, electrode_delta = source.sensors.tared(source.last_reading)
-            raw = np.concatenate([pdc_delta[:, None], electrode_delta], axis=1)
+        raw = None
+        if isinstance(source, BioTacForceSource):
+            forces_E = -source.last_force_E
+            if self.observation_mode == "raw":
+                pdc_delta, electrode_delta = source.sensors.tared(source.last_reading)
+                raw = np.concatenate([pdc_delta[:, None], electrode_delta], axis=1)
+        else:
+            world = self._session.world
+            rot_E = world.data.site_xmat[world.biotac_site_ids].reshape(3, 3, 3)
+            forces_W = estimate.forces_B @ world.palm_rot_W.T
+            forces_E = (forces_W[:, None, :] @ rot_E)[:, 0, :]
         return estimate.forces_B, forces_E, raw
 
     def _info(self) -> dict:

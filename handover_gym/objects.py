@@ -70,7 +70,7 @@ class ObjectSpec:
             ("mass", self.mass, MASS_RANGE_KG),
             ("friction", self.friction, FRICTION_RANGE),
         ):
-            if not isinstance(value, (int, float)) or not lo <= float(value) <= hi:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= float(value) <= hi:
                 raise ValueError(f"object.{key} must be a number in [{lo}, {hi}], got {value!r}")
 
     def to_dict(self) -> dict:

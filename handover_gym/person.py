@@ -1,8 +1,6 @@
 """The person (receiver): turns perturbation events into forces and motions on the object.
 
-As DESIGN.md describes it:
-
-- **Non-pull events** come from a person who is not holding the object: a force (push, lateral,
+- **Pushes and twists** come from a person who is not holding the object: a force (push, lateral,
   up, down) or a torque (rotate cw/ccw) applied at the object's centre of mass through
   ``xfrc_applied``.  A person pushes with the impedance of an arm, not with a force source: the
   hand aims for a displacement ``level(t) / k`` along the event's direction (``level`` the event's
@@ -12,13 +10,36 @@ As DESIGN.md describes it:
   the push fades, as a real push does, instead of accelerating the object without end; and a push
   never pulls (it is one-sided).  Rotations work the same way about the event's axis with the
   rotational stiffness of a hand twisting a small object.
-- **A pull** is a person who grasps the object and draws it out of the palm.  At the pull's onset
-  the person's hand (a point mass on three slide joints, see ``world``) is brought to the object's
-  centre and a soft connect constraint (the person's grip) is switched on.  The hand's position
-  servos (an arm's stiffness ``PERSON_STIFFNESS_N_PER_M``) then track a set-point that moves out
-  along the pull direction so that, against a firm hold, the pull force follows the event's
-  profile: up to ``magnitude`` over the event's duration, then harder (the tug of war of a missed
-  handover) until the servo's force limit.  Once the fingers let go, the object goes with the hand.
+- **Grips** (a pull, or an unintended grasp): at the onset the person's hand (a point mass on three
+  slide joints, position-servoed with an arm's stiffness, see ``world``) reaches the object's
+  centre and closes on it.  The hand holds the object through a light pad on three frictional
+  slide joints (``world.set_grip_capacity``): the pad sticks to the hand while the force it passes
+  is below the grip's capacity and slides in the hand beyond it.  That capacity is the receiver's
+  grip force turned into the load it can carry: it rises from zero at the onset to the receiver's
+  maximum over the receiver's grip time (``PerturbationEvent.grip_capacity_at``), as a human
+  receiver's grip force rises over a few hundred ms while the giver's falls (Mason & MacKenzie
+  2005; Chan et al. 2012).
+
+  Why dry friction on the pad: it is the grip's physics (a pinch holds by friction, so its load
+  capacity grows with its grip force and beyond it the object slips), it is force-conserving by
+  construction (a constraint of MuJoCo's solver: what the hand transmits is what the object
+  feels), it saturates exactly at the capacity with no tuning of a stiffness against the time
+  step, and it is solved implicitly in C inside ``mj_step`` (stable at the 1 ms step; the Python
+  per sample is one write of the capacity).  A spring-damper saturated in Python would be explicit
+  at the 10 ms sample and ring against the 5 g pad; two friction pads pinching the object's faces
+  would need per-shape geometry.
+
+  A **pull** (the handover): ``lead`` after closing, the person takes the object's weight and
+  draws it out of the palm along the pull direction, both by the event's minimum-jerk profile
+  over its duration, then pulls harder (the tug of war of a missed handover): the hand's
+  set-point moves on along the pull, but the arm's force stays within what the grip holds
+  (``GRIP_DEMAND_FRACTION`` of the capacity: a person who feels the object slip eases off).  If
+  the object slips anyway by ``SLIP_OUT_M`` in the hand (released
+  while the grip could not carry it), the grip is lost: the hand opens and the object falls.
+  Once the fingers let go, the object goes with the person's hand.
+
+  An **unintended grasp** closes the same grip (its own receiver), moves the object a little along
+  its direction by the event's profile (up, hold, down) and opens at its end without taking it.
 
 The person is updated once per control sample (the force is held between samples): human force
 profiles are smooth at the 10 ms scale, so this costs nothing in fidelity and keeps Python out of
@@ -32,13 +53,21 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from handover_gym.scenarios import PerturbationEvent
-from handover_gym.world import PERSON_DAMPING_NS_PER_M, PERSON_STIFFNESS_N_PER_M, World
+from handover_gym.scenarios import GRAVITY_M_PER_S2, PerturbationEvent
+from handover_gym.world import PERSON_DAMPING_NS_PER_M, PERSON_FORCE_LIMIT_N, PERSON_STIFFNESS_N_PER_M, World
 
 # A hand twisting a small object: full magnitude (0.05 N·m, a paper-like twist) at about 10 degrees
 # of object rotation, and critically damped for an 80 g, 5 cm object.
 PERSON_ROT_STIFFNESS_NM_PER_RAD = 0.3
 PERSON_ROT_DAMPING_NMS_PER_RAD = 0.003
+# The object has slid this far in the person's grip: more than a fingertip pad's contact length
+# (about 1-2 cm), so the grip has lost it.  A grip that cannot carry the object lets it slide 2 cm
+# within 64 ms of free fall.
+SLIP_OUT_M = 0.02
+# The arm's force stays within this fraction of the grip's capacity along each frictional axis
+# (the pad's axes hold capacity / sqrt 3 each): a person eases off a grip that starts to slip, so
+# the grip slips only under the object's own load (weight and inertia), not under the person's pull.
+GRIP_DEMAND_FRACTION = 0.9
 
 
 def _rotation_angle_about(axis_W: np.ndarray, rot_now: np.ndarray, rot_onset: np.ndarray) -> float:
@@ -55,29 +84,43 @@ class Person:
         self.world = world
         self.events = tuple(sorted(events, key=lambda e: e.start))
         self.pull = next((e for e in self.events if e.is_pull), None)
-        self.pushes = tuple(e for e in self.events if not e.is_pull)
-        self.grip_onset_pos_W: np.ndarray | None = None  # person-hand joint position when gripping
+        self.pushes = tuple(e for e in self.events if not e.is_grip)
+        self.grips = tuple(e for e in self.events if e.is_grip)
+        self.weight_N = world.object_spec.mass * GRAVITY_M_PER_S2
         # event index -> object position and orientation at the push's onset, push axis (world)
         self.push_onset_pose: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self.pull_axis_W = np.zeros(3)
+        self.grip: PerturbationEvent | None = None  # the grip event the hand is playing
+        self.grip_onset_pos_W = np.zeros(3)  # person-hand joint position when it closed
+        self.grip_axis_W = np.zeros(3)
+        self.grip_lost = False  # the object slid out of the grip during the current grip event
+        self.capacity_N = 0.0  # what the grip holds now
 
     def reset(self) -> None:
         """Person away from the object, not holding it, no force applied."""
         w, d = self.world, self.world.data
         d.xfrc_applied[w.object_body_id] = 0.0
-        d.eq_active[w.person_grip_eq_id] = 0
+        self._open()
         d.qpos[w.person_qpos_adr] = 0.0
         d.qvel[w.person_dof_adr] = 0.0
         d.ctrl[w.person_actuator_id] = 0.0
-        self.grip_onset_pos_W = None
         self.push_onset_pose = {}
+        self.grip, self.grip_lost = None, False
+
+    @property
+    def holding(self) -> bool:
+        """The person's grip is closed on the object (it may still be too weak to carry it)."""
+        w = self.world
+        return bool(w.data.eq_active[w.person_grip_eq_id])
 
     def active_events(self, t: float) -> list[PerturbationEvent]:
         """Events in progress at ``t`` (a pull stays in progress from its onset on)."""
-        return [e for e in self.events if e.start <= t and (e.is_pull or t < e.end)]
+        return [e for e in self.events if e.start <= t < e.end]
+
+    def grip_event_at(self, t: float) -> PerturbationEvent | None:
+        return next((e for e in self.grips if e.start <= t < e.end), None)
 
     def apply(self, t: float) -> None:
-        """Set the person's forces (and, during a pull, the hand's set-point) for time ``t``."""
+        """Set the person's forces (and, during a grip, the hand's set-point and capacity) for ``t``."""
         w, d = self.world, self.world.data
         wrench_W = None
         for k, event in enumerate(self.pushes):
@@ -85,11 +128,25 @@ class Person:
                 push_W = self._push_wrench_W(k, event, t)
                 wrench_W = push_W if wrench_W is None else wrench_W + push_W
         d.xfrc_applied[w.object_body_id] = 0.0 if wrench_W is None else wrench_W
-        if self.pull is not None and t >= self.pull.start:
-            if self.grip_onset_pos_W is None:
-                self._grip()
-            offset_m = self.pull.level(t) / PERSON_STIFFNESS_N_PER_M
-            d.ctrl[w.person_actuator_id] = self.grip_onset_pos_W + offset_m * self.pull_axis_W
+        event = self.grip_event_at(t)
+        if event is not self.grip:
+            self._open()
+            self.grip, self.grip_lost = event, False
+            if event is not None:
+                self._close(event)
+        if event is None or self.grip_lost:
+            return
+        if float(np.linalg.norm(d.qpos[w.person_pad_qpos_adr])) > SLIP_OUT_M:
+            self.grip_lost = True
+            self._open()
+            return
+        self.capacity_N = event.grip_capacity_at(t)
+        w.set_grip_capacity(self.capacity_N)
+        demand_W = event.level(t) * self.grip_axis_W
+        if event.is_pull:
+            demand_W[2] += self.weight_N * event.transfer(t)  # the receiver takes the weight
+        w.set_person_force_limit(GRIP_DEMAND_FRACTION * self.capacity_N / math.sqrt(3.0))
+        d.ctrl[w.person_actuator_id] = self.grip_onset_pos_W + demand_W / PERSON_STIFFNESS_N_PER_M
 
     def _push_wrench_W(self, k: int, event: PerturbationEvent, t: float) -> np.ndarray:
         """The one-sided impedance push (or twist) of event ``k`` at ``t``, world frame."""
@@ -114,13 +171,25 @@ class Person:
             wrench_W[:3] = max(0.0, push) * axis_W
         return wrench_W
 
-    def _grip(self) -> None:
-        """The person's hand reaches the object's centre, matches its velocity, and closes."""
+    def _close(self, event: PerturbationEvent) -> None:
+        """The person's hand reaches the object's centre, matches its velocity, and closes (with
+        zero capacity: the grip builds from here)."""
         w, d = self.world, self.world.data
-        centre_W = d.xpos[w.object_body_id]
-        self.grip_onset_pos_W = centre_W - w.person_park_pos_W
+        self.grip_onset_pos_W = d.xpos[w.object_body_id] - w.person_park_pos_W
         d.qpos[w.person_qpos_adr] = self.grip_onset_pos_W
         d.qvel[w.person_dof_adr] = d.qvel[w.object_dof_adr:w.object_dof_adr + 3]
+        d.qpos[w.person_pad_qpos_adr] = 0.0
+        d.qvel[w.person_pad_dof_adr] = 0.0
         d.ctrl[w.person_actuator_id] = self.grip_onset_pos_W
+        self.capacity_N = 0.0
+        w.set_grip_capacity(0.0)
         d.eq_active[w.person_grip_eq_id] = 1
-        self.pull_axis_W = w.palm_rot_W @ self.pull.unit_direction_B()
+        self.grip_axis_W = w.palm_rot_W @ event.unit_direction_B()
+
+    def _open(self) -> None:
+        """The person's hand lets go of the object (and rests where it is)."""
+        w, d = self.world, self.world.data
+        d.eq_active[w.person_grip_eq_id] = 0
+        self.capacity_N = 0.0
+        w.set_grip_capacity(0.0)
+        w.set_person_force_limit(PERSON_FORCE_LIMIT_N)

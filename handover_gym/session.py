@@ -38,6 +38,7 @@ class SampleTruth:
     offset_B: np.ndarray = field(default_factory=lambda: np.zeros(3))  # object from its settled place
     displacement_m: float = 0.0
     touching: int = 3  # fingertips touching the object
+    person_holding: bool = False  # the person's grip is closed on the object
 
 
 @dataclass
@@ -142,8 +143,15 @@ class GraspSession:
         if displacement > stats.max_displacement_m:
             stats.max_displacement_m = displacement
         sample.touching = touching = int(np.count_nonzero(world.touching()))
+        sample.person_holding = self.person.holding
         if touching < 2:
             stats.lost_contact_samples += 1
+
+    def person_load_share(self) -> float:
+        """The person's share of the object's load now: the vertical force their grip exerts on it
+        over its weight (the load force of Mason & MacKenzie 2005: the giver's and the receiver's
+        vertical support add up to the weight when the object is still)."""
+        return float(self.world.grip_force_W()[2]) / self.person.weight_N
 
     def run(self, duration_s: float) -> HoldStats:
         for _ in range(round(duration_s / CONTROL_PERIOD_S)):

@@ -8,6 +8,10 @@ validation         200    the training distribution (seed 1001); the only suite 
 test               1000   the training distribution (seed 2002)
 holdout-objects    200    the training distribution on the held-out sphere and bar (seed 3003)
 noise-stress       200    the training distribution with 5x sensor noise and drift (seed 4004)
+receivers          200    every episode ends in a pull by a slow, weak or late-pulling receiver
+                          (``RECEIVERS_RANGES``, seed 5005)
+unintended-grasps  200    every non-pull event an unintended grasp; half the episodes end in a pull
+                          (``UNINTENDED_GRASPS_RANGES``, seed 6006)
 =================  =====  ==========================================================================
 
 ``handover make-suites --out eval/suites`` regenerates them bit for bit; the files ship in the
@@ -33,8 +37,17 @@ SUITES = {
     "test": (2002, 1000, "training distribution"),
     "holdout-objects": (3003, 200, "training distribution on the held-out shapes (sphere, bar)"),
     "noise-stress": (4004, 200, "training distribution with 5x BioTac noise and drift"),
+    "receivers": (5005, 200, "slow, weak and late-pulling receivers; every episode ends in a pull"),
+    "unintended-grasps": (6006, 200, "grasps that end without a handover; half the episodes end in a pull"),
 }
 NOISE_STRESS_SCALE = 5.0
+# Slow (grip built in 0.8-1.5 s, beyond the training's typical few hundred ms), weak (2.5-4x the
+# object's weight: per frictional axis 1.4-2.3x) and late (0.4-1.0 s from closing to pulling).
+RECEIVERS_RANGES = SamplerRanges(pull_probability=1.0, grip_time_s=(0.8, 1.5), grip_capacity_weights=(2.5, 4.0),
+                                 lead_s=(0.4, 1.0))
+UNINTENDED_GRASPS_RANGES = SamplerRanges(grasp_probability=1.0, pull_probability=0.5)
+_RANGES = {"holdout-objects": SamplerRanges(shapes=HOLDOUT_SHAPES), "receivers": RECEIVERS_RANGES,
+           "unintended-grasps": UNINTENDED_GRASPS_RANGES}
 
 
 def build_suite(name: str) -> list[Scenario]:
@@ -44,7 +57,7 @@ def build_suite(name: str) -> list[Scenario]:
     if name == "paper":
         return paper_protocol(seed)
     rng = np.random.default_rng(seed)
-    ranges = SamplerRanges(shapes=HOLDOUT_SHAPES) if name == "holdout-objects" else SamplerRanges()
+    ranges = _RANGES.get(name, SamplerRanges())
     scenarios = [sample(rng, ranges) for _ in range(size)]
     if name == "noise-stress":
         stressed = SensorSpec(noise_scale=NOISE_STRESS_SCALE, drift_scale=NOISE_STRESS_SCALE)

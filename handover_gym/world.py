@@ -48,6 +48,21 @@ PERSON_HAND_MASS_KG = 0.2
 PERSON_PARK_POS_M = (0.0, -0.4, 0.3)  # far in front of the palm when not holding the object
 # A human grip is compliant: the person's hold on the object is a soft connect (time constant 20 ms).
 PERSON_GRIP_SOLREF = (0.02, 1.0)
+# The receiver's grip (see ``person``): a light pad hangs from the person's hand on three slide
+# joints whose dry friction (MuJoCo ``frictionloss``) is the grip's capacity, and the pad is
+# connected to the object.  Below the capacity the pad sticks to the hand, so the hand carries the
+# object; beyond it the pad slides in the hand: the object slips.  The friction is a constraint
+# solved implicitly with everything else, so it conserves force (what the hand transmits is what
+# the object feels) and stays stable at the 1 ms step.  5 g: light against the lightest object
+# (50 g), so the pad's own inertia hardly adds to what it transmits; gravity-compensated.
+PERSON_PAD_MASS_KG = 0.005
+# The grip's dry friction, made hard: with MuJoCo's default softness (solref 0.02 s, impedance
+# 0.9-0.95) a light pad creeps by about a centimetre per second under a fraction of the capacity,
+# and a held object would slide out of a firm grip in a tug of war.  A 2 ms time constant (two
+# steps, MuJoCo's least) and impedance 0.999-0.9999 hold it to about 0.5 mm/s at 5 N (measured;
+# 0.99999 rings).
+PERSON_PAD_SOLREF = (0.002, 1.0)
+PERSON_PAD_SOLIMP = (0.999, 0.9999, 0.001, 0.5, 2.0)
 # The Fig. 1 probe: a person's fingertip (7 mm radius), parked far from the hand when not pressing.
 PROBE_RADIUS_M = 0.007
 PROBE_PARK_POS_M = (0.3, -0.3, 0.3)
@@ -135,8 +150,16 @@ def build_spec(obj: ObjectSpec, object_pos_m, object_quat, with_probe: bool = Fa
         act.forcerange = [-PERSON_FORCE_LIMIT_N, PERSON_FORCE_LIMIT_N]
     person.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.012, 0, 0], mass=PERSON_HAND_MASS_KG,
                     contype=0, conaffinity=0, rgba=[0.9, 0.6, 0.5, 0.6])
-    person.add_site(name="person_grip", size=[0.002, 0, 0])
     person.gravcomp = 1.0
+    pad = person.add_body(name="person_pad")
+    for axis_name, axis in (("x", (1, 0, 0)), ("y", (0, 1, 0)), ("z", (0, 0, 1))):
+        pad.add_joint(name=f"person_pad_{axis_name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis),
+                      frictionloss=0.0, solref_friction=list(PERSON_PAD_SOLREF),
+                      solimp_friction=list(PERSON_PAD_SOLIMP))
+    pad.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.006, 0, 0], mass=PERSON_PAD_MASS_KG,
+                 contype=0, conaffinity=0, rgba=[0.8, 0.5, 0.4, 0.6])
+    pad.add_site(name="person_grip", size=[0.002, 0, 0])
+    pad.gravcomp = 1.0
     grip = spec.add_equality(name="person_grip", type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
                              name1="person_grip", name2="object_center", solref=list(PERSON_GRIP_SOLREF))
     grip.active = False
@@ -194,6 +217,8 @@ class World:
         self.person_dof_adr = np.array([m.joint(f"person_{a}").dofadr[0] for a in "xyz"])
         self.person_actuator_id = np.array([m.actuator(f"person_{a}").id for a in "xyz"])
         self.person_park_pos_W = np.asarray(PERSON_PARK_POS_M, float)
+        self.person_pad_qpos_adr = np.array([m.joint(f"person_pad_{a}").qposadr[0] for a in "xyz"])
+        self.person_pad_dof_adr = np.array([m.joint(f"person_pad_{a}").dofadr[0] for a in "xyz"])
         self.hold_actuator_id = np.array([m.actuator(name).id for name in names.hold_setpoint_rad])
         self.hold_setpoint_rad = np.array(list(names.hold_setpoint_rad.values()))
         self.fingers = self._finger_indices()
@@ -334,6 +359,28 @@ class World:
             mujoco.mj_jac(m, d, jacp, None, points_W[j], f.biotac_body_id)
             torque[f.finger_slice] = forces_W[j] @ jacp[:, f.dof_slice]
         return torque
+
+    def set_grip_capacity(self, capacity_N: float) -> None:
+        """The receiver's grip holds up to ``capacity_N`` in any direction: the pad's three
+        frictional axes each hold ``capacity_N / sqrt(3)``, so the transmitted force's norm never
+        exceeds ``capacity_N`` (and reaches it along a diagonal; along one axis it is 58 %)."""
+        self.model.dof_frictionloss[self.person_pad_dof_adr] = capacity_N / np.sqrt(3.0)
+
+    def set_person_force_limit(self, limit_N: float) -> None:
+        """The person's arm pushes or pulls with at most ``limit_N`` along each axis."""
+        self.model.actuator_forcerange[self.person_actuator_id] = (-limit_N, limit_N)
+
+    def grip_force_W(self) -> np.ndarray:
+        """(3,): the force the person's grip exerts on the object now (world, N); zero when open.
+
+        The grip's connect constraint (``person_grip`` site on the pad, then the object's centre)
+        has three rows with ``J = J_pad - J_object``, so its force ``f`` acts as ``+f`` on the pad
+        and ``-f`` on the object (MuJoCo's ``qfrc_constraint = Jᵀ efc_force``)."""
+        d = self.data
+        rows = (d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == self.person_grip_eq_id)
+        if not rows.any():
+            return np.zeros(3)
+        return -d.efc_force[rows].copy()
 
     def object_pos_B(self) -> np.ndarray:
         return self.palm_rot_W.T @ (self.data.xpos[self.object_body_id] - self.palm_pos_W)

@@ -1,4 +1,4 @@
-"""``handover_gym/ShadowHandover-v0``: the API, determinism, outcomes, rendering, bad input."""
+"""``handover_gym/ShadowHandover-v1``: the API, determinism, outcomes, rendering, bad input."""
 
 import gymnasium as gym
 import numpy as np
@@ -10,7 +10,7 @@ from handover_gym.objects import ObjectSpec
 from handover_gym.scenarios import PerturbationEvent, Scenario, paper_protocol
 from handover_gym.world import PhysicsInstability
 
-ENV_ID = "handover_gym/ShadowHandover-v0"
+ENV_ID = "handover_gym/ShadowHandover-v1"
 
 
 @pytest.fixture(scope="module")

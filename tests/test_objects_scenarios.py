@@ -45,7 +45,9 @@ def test_push_profile_ramps_holds_and_ends():
 
 
 def test_pull_ramps_to_magnitude_then_keeps_pulling_harder():
-    e = PerturbationEvent("pull", start=1.0, duration=1.0, magnitude=4.0)
-    assert e.level(2.0) == pytest.approx(4.0)
-    assert e.level(2.5) == pytest.approx(6.0)
+    e = PerturbationEvent("pull", start=1.0, duration=1.0, magnitude=4.0, lead=0.2)
+    assert e.level(1.2) == 0.0  # the grip closes at the onset, the pull starts after the lead
+    assert e.level(2.2) == pytest.approx(4.0)
+    assert e.level(2.7) == pytest.approx(6.0)
+    assert e.grip_capacity_at(1.0) == 0.0 and e.grip_capacity_at(1.0 + e.grip_time) == e.grip_capacity
     assert e.unit_direction_B().tolist() == [0.0, -1.0, 0.0]

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from handover_gym.scenarios import PerturbationEvent
-from handover_gym.world import PERSON_FORCE_LIMIT_N, PhysicsInstability
+from handover_gym.person import GRIP_DEMAND_FRACTION
+from handover_gym.world import PhysicsInstability
 
 
 def _person_force_N(world):
@@ -12,22 +13,23 @@ def _person_force_N(world):
 
 
 def test_pull_grips_the_object_and_pulls_harder_when_not_released(cube_session):
-    pull = PerturbationEvent("pull", start=0.2, duration=0.5, magnitude=4.0)
+    pull = PerturbationEvent("pull", start=0.2, duration=0.5, magnitude=4.0, lead=0.0, grip_capacity=20.0)
     cube_session.reset(np.random.default_rng(0), [pull])
     world = cube_session.world
     cube_session.run(0.1)
     assert world.data.eq_active[world.person_grip_eq_id] == 0
     cube_session.run(0.6)  # t = 0.7 s: end of the ramp
     assert world.data.eq_active[world.person_grip_eq_id] == 1
-    assert 2.0 < _person_force_N(world) <= 4.0 + 1e-9
-    # a tug of war: nobody releases, the person pulls harder (never beyond the arm's limit) and the
-    # compliant fingers are drawn out with the object until it slips from them
+    assert 1.0 < _person_force_N(world) <= 4.0 + 1e-9  # the compliant fingers yield a little
+    # a tug of war: nobody releases, the person pulls harder (never beyond what the grip holds:
+    # 0.9 x 20 N / sqrt 3 per axis) and the fingers are drawn out with the object until it slips
     peak = 0.0
     for _ in range(300):
         cube_session.step()
         peak = max(peak, _person_force_N(world))
-    assert 1.25 * pull.magnitude < peak <= PERSON_FORCE_LIMIT_N + 1e-9
+    assert 1.25 * pull.magnitude < peak <= GRIP_DEMAND_FRACTION * pull.grip_capacity + 1e-9
     assert world.object_pos_B()[1] < cube_session.settled_object_pos_B[1] - 0.03
+    assert cube_session.person.holding  # the person has the object
 
 
 def test_released_object_goes_with_the_person(cube_session):

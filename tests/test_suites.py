@@ -32,8 +32,23 @@ def test_sampler_draws_pulls_and_quiet_episodes():
     scenarios = [sample(rng) for _ in range(200)]
     with_pull = sum(s.pull is not None for s in scenarios)
     assert 100 < with_pull < 180  # pull probability 0.7
-    assert any(len(s.events) == 0 for s in scenarios)
-    assert max(len(s.events) for s in scenarios) == 4  # three non-pull events and a pull
+    assert {len(s.events) for s in scenarios} == {1, 2, 3, 4}  # 0-3 non-pull events and a last one
+    assert any(e.type == "grasp" for s in scenarios for e in s.events)
+
+
+def test_the_samplers_timing_tells_no_pull():
+    """With and without a pull, the episodes' event counts, last-event onsets and ends are drawn
+    alike (issue 9 item 5): a clock or a counter learns nothing from them."""
+    rng = np.random.default_rng(7)
+    scenarios = [sample(rng) for _ in range(1500)]
+    groups = {True: [s for s in scenarios if s.pull is not None], False: [s for s in scenarios if s.pull is None]}
+    for k in (1, 2, 3, 4):
+        shares = [np.mean([len(s.events) == k for s in g]) for g in groups.values()]
+        assert abs(shares[0] - shares[1]) < 0.06, (k, shares)
+    for stat in (lambda s: s.events[-1].start, lambda s: s.duration - s.events[-1].start, lambda s: s.duration):
+        means = [np.mean([stat(s) for s in g]) for g in groups.values()]
+        assert abs(means[0] - means[1]) < 0.15, means
+    assert len({s.sensor.noise_scale for s in scenarios}) > 100  # noise varies per scenario
 
 
 @pytest.mark.parametrize("name", list(SUITES))

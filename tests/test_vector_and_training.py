@@ -6,7 +6,7 @@ import pytest
 
 import handover_gym  # noqa: F401
 
-ENV_ID = "handover_gym/ShadowHandover-v0"
+ENV_ID = "handover_gym/ShadowHandover-v1"
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
