@@ -47,6 +47,7 @@ LOAD_CHANGE_INDEX = 21
 DEVIATION_SLICE = slice(22, 31)
 POSTERIOR_FLOOR = 1e-3
 MODEL_FILE = "gmm_bayes.npz"
+PAPER_K_MODEL_FILE = "gmm_bayes_k4.npz"  # the paper's K = 4 (pull) and 5 (other), Sec. II-C
 
 
 def pull_features(deviation_E: np.ndarray) -> np.ndarray:
@@ -150,9 +151,10 @@ class GmmBayesModel:
 
 
 def load_model(path=None) -> GmmBayesModel:
-    """The shipped model (``baselines/models/gmm_bayes.npz``) or the one at ``path``."""
-    if path is None:
-        path = importlib.resources.files("baselines") / "models" / MODEL_FILE
+    """The shipped model (``baselines/models/gmm_bayes.npz``), a shipped file by name
+    (``PAPER_K_MODEL_FILE``) or the one at ``path``."""
+    if path is None or path == PAPER_K_MODEL_FILE:
+        path = importlib.resources.files("baselines") / "models" / (path or MODEL_FILE)
     return GmmBayesModel.load(path)
 
 

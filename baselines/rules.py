@@ -1,4 +1,5 @@
-"""Rule baselines: never release, quick release on a load change, and load sharing.
+"""Rule baselines: never release, quick release on a load change, load sharing, and the two leak
+detectors (``clock``, ``count``) that read no force at all but the time or the number of events.
 
 All read the ``features`` observation (forces divided by ``FORCE_SCALE_N``): index 18-20 hold the
 load force ᴮf_L = Σ_j ᴮf_j, index 21 the paper's event statistic Δᴮf_L (Algorithm 1, line 5).
@@ -9,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from handover_gym.observations import FORCE_SCALE_N
+from handover_gym.session import CONTROL_PERIOD_S
 
 LOAD_SLICE = slice(18, 21)
 LOAD_CHANGE_INDEX = 21
@@ -69,3 +71,49 @@ class LoadShare:
         share = float(load @ self.reference) / max(float(self.reference @ self.reference), 1e-12)
         self.below = self.below + 1 if share < self.fraction else 0
         return int(self.below >= self.samples)
+
+
+class ReleaseAtTime:
+    """A leak detector: let go at a fixed time ``time_s`` after the episode's start, whatever the
+    hand feels (issue 9).  On a benchmark whose timing tells nothing it cannot beat ``never`` by
+    much; if it does, the scenarios give the answer away."""
+
+    name = "clock"
+
+    # 3.0 s: the middle of the validation suite's pull onsets; ``handover tune`` sets the default
+    def __init__(self, time_s: float = 3.0):
+        self.time_s = time_s
+        self.samples = 0
+
+    def reset(self) -> None:
+        self.samples = 0
+
+    def act(self, observation: np.ndarray) -> int:
+        self.samples += 1  # one call per sensor sample (CONTROL_PERIOD_S)
+        return int(self.samples * CONTROL_PERIOD_S > self.time_s + 1e-9)
+
+
+class ReleaseAtCount:
+    """A leak detector: let go at the ``count``-th load change — the ``count``-th time Δᴮf_L rises
+    above ``threshold_N`` after ``quiet_samples`` below it — whatever the change looks like
+    (issue 9).  It reads the event count a script would give away, not the touch of a pull."""
+
+    name = "count"
+
+    # threshold 0.3 N: just above the paper-style Δf_th of the shipped model (quiet noise stays
+    # below it); 20 quiet samples (0.2 s) so that one event's ripples count once
+    def __init__(self, count: int = 1, threshold_N: float = 0.3, quiet_samples: int = 20):
+        self.count, self.threshold, self.quiet_samples = count, threshold_N / FORCE_SCALE_N, quiet_samples
+        self.seen, self.quiet = 0, quiet_samples
+
+    def reset(self) -> None:
+        self.seen, self.quiet = 0, self.quiet_samples
+
+    def act(self, observation: np.ndarray) -> int:
+        if observation[LOAD_CHANGE_INDEX] > self.threshold:
+            if self.quiet >= self.quiet_samples:
+                self.seen += 1
+            self.quiet = 0
+        else:
+            self.quiet += 1
+        return int(self.seen >= self.count)

@@ -2,12 +2,14 @@
 
 ``collect``: rollouts of the training distribution (``scenarios.sample``) with the effort controller
 running and a never-release policy; every sample's event statistic Δᴮf_L (N), its pull features ϑ
-and its label from the ground truth — 1 while a pull is in progress, 0 while another event is, 2 in
-quiet time.  ``fit``: Δf_th from the quiet samples ("chosen experimentally from data collected
+and its label from the ground truth — 1 while a pull is in progress, 0 while another event is (an
+unintended grasp is "other": it does not end in a handover), 2 in quiet time.  ``fit``: Δf_th from the quiet samples ("chosen experimentally from data collected
 while perturbing the object with the effort controller running", Sec. II-C-1: here the 99.5th
 percentile of Δᴮf_L in quiet time, so that sensor noise alone triggers one sample in 200), then
 one Gaussian mixture per class on the samples above it, the number of components chosen by BIC
 over K = 1..8 (the paper chose by the likelihood's increase and found 4 for pull, 5 for other).
+Beside it ``fit`` writes the paper's K = 4 / 5 model (``<out stem>_k4.npz``: shipped as
+``gmm_bayes.PAPER_K_MODEL_FILE``, the ``gmm-bayes-k4`` policy) from the same samples and threshold.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from handover_gym.observations import FORCE_SCALE_N
 
 QUIET_PERCENTILE = 99.5
 MAX_COMPONENTS = 8
+PAPER_K_PULL, PAPER_K_OTHER = 4, 5  # paper Sec. II-C-2
 LABEL_OTHER, LABEL_PULL, LABEL_QUIET = 0, 1, 2
 
 
@@ -45,7 +48,8 @@ def collect(episodes: int, out_path: Path, seed: int = 0) -> dict:
     return {"samples": len(label), "other": int(counts[0]), "pull": int(counts[1]), "quiet": int(counts[2])}
 
 
-def _fit_mixture(x: np.ndarray, seed: int) -> tuple[Mixture, int, list[float]]:
+def _fit_mixture(x: np.ndarray, seed: int) -> tuple[Mixture, int, list[float], dict[int, Mixture]]:
+    """The BIC's choice over K = 1..MAX_COMPONENTS, its K, the BICs, and every K's mixture."""
     from sklearn.mixture import GaussianMixture
 
     fits, bics = [], []
@@ -53,8 +57,9 @@ def _fit_mixture(x: np.ndarray, seed: int) -> tuple[Mixture, int, list[float]]:
         gm = GaussianMixture(n_components=k, covariance_type="full", n_init=2, random_state=seed).fit(x)
         fits.append(gm)
         bics.append(float(gm.bic(x)))
+    mixtures = {gm.n_components: Mixture(gm.weights_, gm.means_, gm.precisions_cholesky_) for gm in fits}
     best = fits[int(np.argmin(bics))]
-    return Mixture(best.weights_, best.means_, best.precisions_cholesky_), best.n_components, bics
+    return mixtures[best.n_components], best.n_components, bics, mixtures
 
 
 def fit(data_path: Path, out_path: Path, seed: int = 0, posterior_threshold: float = 0.995,
@@ -67,9 +72,11 @@ def fit(data_path: Path, out_path: Path, seed: int = 0, posterior_threshold: flo
     threshold_N = float(np.percentile(load_change[label == LABEL_QUIET], QUIET_PERCENTILE))
     detected = load_change > threshold_N
     pull_x, other_x = theta[detected & (label == LABEL_PULL)], theta[detected & (label != LABEL_PULL)]
-    pull, k_pull, bic_pull = _fit_mixture(pull_x, seed)
-    other, k_other, bic_other = _fit_mixture(other_x, seed)
+    pull, k_pull, bic_pull, pulls = _fit_mixture(pull_x, seed)
+    other, k_other, bic_other, others = _fit_mixture(other_x, seed)
     GmmBayesModel(pull, other, threshold_N, posterior_threshold, ml_threshold).save(out_path)
+    GmmBayesModel(pulls[PAPER_K_PULL], others[PAPER_K_OTHER], threshold_N, posterior_threshold,
+                  ml_threshold).save(Path(out_path).with_name(Path(out_path).stem + "_k4.npz"))
     return {"load_change_threshold_N": threshold_N, "pull_samples": int(len(pull_x)),
             "other_samples": int(len(other_x)), "k_pull": k_pull, "k_other": k_other,
             "bic_pull": bic_pull, "bic_other": bic_other}

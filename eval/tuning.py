@@ -4,18 +4,24 @@ Each family's candidates run through the harness on ``validation``; the chosen v
 success rate (handovers plus holds over all episodes: every other status is a failure), ties going
 to fewer false releases.  ``handover tune`` prints the table and the choices; the GMM thresholds go
 into the shipped model file, the rules' into ``baselines.rules``' defaults (by hand, with the table
-in the commit that changes them).
+in the commit that changes them).  ``clock`` and ``count`` are leak detectors (issue 9): tuned
+like the others so that their best is what is reported.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+# Fewer candidates than on v0 (where each family had 4-6): v1's episodes are longer and the
+# machine is shared; the clock's span covers the validation suite's pull onsets (0.5-6 s), the
+# count's the 1-4 events of an episode.
 CANDIDATES = {
-    "gmm-bayes": (0.5, 0.7, 0.9, 0.97, 0.99, 0.995),
-    "gmm-ml": (0.5, 0.7, 0.9, 0.97, 0.99, 0.995),
-    "threshold": (0.3, 0.45, 0.6, 0.8, 1.0, 1.3),
-    "load-share": (0.3, 0.45, 0.6, 0.75),
+    "gmm-bayes": (0.9, 0.99, 0.995),
+    "gmm-ml": (0.9, 0.97),
+    "threshold": (0.3, 0.45, 0.8),
+    "load-share": (0.5, 0.7),
+    "clock": (1.5, 2.5, 3.5, 4.5),
+    "count": (1, 2, 3),
 }
 
 

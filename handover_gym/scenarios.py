@@ -331,11 +331,15 @@ class Scenario:
 
 PAPER_PROTOCOL_EVENTS = ("rotate_cw", "rotate_ccw", "lateral", "push")  # paper Sec. III-B
 PAPER_TRIALS_PER_EVENT = 5  # paper Sec. III-B: "five times for each perturbing force"
-# The pull's gap after the perturbation.  The paper does not state it; drawn over 0.3-3 s so that
-# the pull's onset spreads over about 3 s and no fixed release time catches most pulls.
-PAPER_PULL_GAP_S = (0.3, 3.0)
-# Where the paper is silent on the pull itself: 4 N over 1 s taken up by a firm receiver.
-PAPER_PULL_N, PAPER_PULL_DURATION_S = 4.0, 1.0
+# The pull's gap after the perturbation.  The paper does not state it; drawn over 0.3-6 s so that
+# the pull's onset spreads over about 6 s, three times the 2 s patience: a fixed release time
+# catches at most about a third of the pulls.
+PAPER_PULL_GAP_S = (0.3, 6.0)
+# Where the paper is silent on the pull itself: a firm receiver (the defaults) taking the object
+# with 3-6 N over 0.3-0.8 s, a load transfer of a few hundred ms as between people (Mason &
+# MacKenzie 2005; Chan et al. 2012); the exact bounds are this benchmark's choice.
+PAPER_PULL_N = (3.0, 6.0)
+PAPER_PULL_DURATION_S = (0.3, 0.8)
 # The episode runs this long past the pull's patience (room to see a late release settle).
 END_MARGIN_S = 0.5
 
@@ -346,8 +350,9 @@ def paper_protocol(seed: int = 0) -> list[Scenario]:
 
     Where the paper is silent: the objects cycle through cube, cylinder and prism (trial k uses
     shape k mod 3); lateral trials alternate left and right; the perturbation starts at 0.5-0.8 s,
-    lasts 0.6-1.0 s at 2 N (0.05 N·m for rotations) ± 20 %, and the pull (4 N over 1 s, the default
-    firm receiver) starts ``PAPER_PULL_GAP_S`` after it ends.  The draws come from
+    lasts 0.6-1.0 s at 2 N (0.05 N·m for rotations) ± 20 %, and the pull (``PAPER_PULL_N`` over
+    ``PAPER_PULL_DURATION_S``, by the default firm receiver) starts ``PAPER_PULL_GAP_S`` after it
+    ends.  The draws come from
     ``numpy.random.default_rng(seed)``.
     """
     from handover_gym.objects import PAPER_SHAPES, ObjectSpec
@@ -363,7 +368,8 @@ def paper_protocol(seed: int = 0) -> list[Scenario]:
             event = PerturbationEvent(event_type, round(start, 3), round(duration, 3),
                                       round(nominal * float(rng.uniform(0.8, 1.2)), 4))
             pull = PerturbationEvent("pull", round(event.end + float(rng.uniform(*PAPER_PULL_GAP_S)), 3),
-                                     PAPER_PULL_DURATION_S, PAPER_PULL_N)
+                                     round(float(rng.uniform(*PAPER_PULL_DURATION_S)), 3),
+                                     round(float(rng.uniform(*PAPER_PULL_N)), 3))
             scenarios.append(Scenario(ObjectSpec(PAPER_SHAPES[trial % 3]), (event, pull),
                                       duration=round(pull.start + PATIENCE_S + END_MARGIN_S, 3)))
     return scenarios
