@@ -34,8 +34,8 @@ class LoadChangeThreshold:
 
     name = "threshold"
 
-    # 0.8 N: chosen on the validation suite by ``handover tune`` (success rate 66.5 %, candidates
-    # 0.3-1.3 N; see baselines.tuning)
+    # 0.8 N: chosen on the v1 validation suite by ``handover tune`` (success rate 45.0 %, against
+    # 35.0 % at 0.45 N and 14.0 % at 0.3 N; see eval.tuning)
     def __init__(self, threshold_N: float = 0.8):
         self.threshold = threshold_N / FORCE_SCALE_N
 
@@ -54,9 +54,9 @@ class LoadShare:
 
     name = "load-share"
 
-    # fraction 0.6: chosen on the validation suite by ``handover tune`` (success rate 58 %,
-    # candidates 0.3-0.75); 3 samples (30 ms) so that one noisy sample does not release
-    def __init__(self, fraction: float = 0.6, samples: int = 3):
+    # fraction 0.5: chosen on the v1 validation suite by ``handover tune`` (success rate 39.0 %,
+    # against 37.5 % at 0.7); 3 samples (30 ms) so that one noisy sample does not release
+    def __init__(self, fraction: float = 0.5, samples: int = 3):
         self.fraction, self.samples = fraction, samples
         self.reference: np.ndarray | None = None
         self.below = 0
@@ -80,8 +80,9 @@ class ReleaseAtTime:
 
     name = "clock"
 
-    # 3.0 s: the middle of the validation suite's pull onsets; ``handover tune`` sets the default
-    def __init__(self, time_s: float = 3.0):
+    # 4.5 s: chosen on the v1 validation suite by ``handover tune`` (success rate 22.0 %, candidates
+    # 1.5-4.5 s: 10.0-22.0 %; ``never`` scores 34.5 %: the timing leaks nothing a clock can use)
+    def __init__(self, time_s: float = 4.5):
         self.time_s = time_s
         self.samples = 0
 
@@ -100,9 +101,11 @@ class ReleaseAtCount:
 
     name = "count"
 
-    # threshold 0.3 N: just above the paper-style Δf_th of the shipped model (quiet noise stays
-    # below it); 20 quiet samples (0.2 s) so that one event's ripples count once
-    def __init__(self, count: int = 1, threshold_N: float = 0.3, quiet_samples: int = 20):
+    # count 3: chosen on the v1 validation suite by ``handover tune`` (success rate 21.0 %, tied
+    # with 2 and fewer false releases; 1: 14.0 %; ``never`` 34.5 %).  Threshold 0.3 N, about the
+    # event detector's Δf_th (0.37 N in the shipped model); 20 quiet samples (0.2 s) so that one
+    # event's ripples count once
+    def __init__(self, count: int = 3, threshold_N: float = 0.3, quiet_samples: int = 20):
         self.count, self.threshold, self.quiet_samples = count, threshold_N / FORCE_SCALE_N, quiet_samples
         self.seen, self.quiet = 0, quiet_samples
 

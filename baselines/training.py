@@ -24,6 +24,9 @@ from handover_gym.observations import FORCE_SCALE_N
 QUIET_PERCENTILE = 99.5
 MAX_COMPONENTS = 8
 PAPER_K_PULL, PAPER_K_OTHER = 4, 5  # paper Sec. II-C-2
+# The paper-K variant is not tuned (tuning looks at ``gmm-bayes``): it keeps th = 0.995, the
+# posterior threshold the fit used before v1's tuning, with which it was measured.
+PAPER_K_POSTERIOR_THRESHOLD = 0.995
 LABEL_OTHER, LABEL_PULL, LABEL_QUIET = 0, 1, 2
 
 
@@ -62,10 +65,11 @@ def _fit_mixture(x: np.ndarray, seed: int) -> tuple[Mixture, int, list[float], d
     return mixtures[best.n_components], best.n_components, bics, mixtures
 
 
-def fit(data_path: Path, out_path: Path, seed: int = 0, posterior_threshold: float = 0.995,
+def fit(data_path: Path, out_path: Path, seed: int = 0, posterior_threshold: float = 0.99,
         ml_threshold: float = 0.97) -> dict:
-    """Fit the model.  The thresholds th default to the values ``handover tune`` chose on the
-    validation suite for the shipped model (0.995 recursive, 0.97 maximum likelihood); a refitted
+    """Fit the model.  The thresholds th default to the values ``handover tune`` chose on the v1
+    validation suite for the shipped model (0.99 recursive: success 45.0 % against 44.0 % at
+    0.995 and 42.5 % at 0.9; 0.97 maximum likelihood: 45.0 % against 43.5 % at 0.9); a refitted
     model should be tuned again."""
     with np.load(data_path) as data:
         load_change, theta, label = data["load_change_N"], data["theta"], data["label"]
@@ -75,7 +79,7 @@ def fit(data_path: Path, out_path: Path, seed: int = 0, posterior_threshold: flo
     pull, k_pull, bic_pull, pulls = _fit_mixture(pull_x, seed)
     other, k_other, bic_other, others = _fit_mixture(other_x, seed)
     GmmBayesModel(pull, other, threshold_N, posterior_threshold, ml_threshold).save(out_path)
-    GmmBayesModel(pulls[PAPER_K_PULL], others[PAPER_K_OTHER], threshold_N, posterior_threshold,
+    GmmBayesModel(pulls[PAPER_K_PULL], others[PAPER_K_OTHER], threshold_N, PAPER_K_POSTERIOR_THRESHOLD,
                   ml_threshold).save(Path(out_path).with_name(Path(out_path).stem + "_k4.npz"))
     return {"load_change_threshold_N": threshold_N, "pull_samples": int(len(pull_x)),
             "other_samples": int(len(other_x)), "k_pull": k_pull, "k_other": k_other,

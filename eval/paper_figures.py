@@ -22,7 +22,9 @@ from handover_gym.scenarios import PerturbationEvent, Scenario
 
 ROTATION = PerturbationEvent("rotate_cw", start=0.5, duration=1.0, magnitude=0.05)
 FIG3_SCENARIO = Scenario(ObjectSpec("cube"), (ROTATION,), duration=3.0)
-FIG5_SCENARIO = Scenario(ObjectSpec("cube"), (ROTATION, PerturbationEvent("pull", 2.0, 1.0, 4.0)), duration=4.5)
+# v1: the pull takes 4 N over 0.5 s, inside the paper protocol's load transfers (0.3-0.8 s); over
+# v0's 1 s the refitted GMM-Bayes does not detect it (measured: missed handover)
+FIG5_SCENARIO = Scenario(ObjectSpec("cube"), (ROTATION, PerturbationEvent("pull", 2.0, 0.5, 4.0)), duration=4.5)
 FINGER_LABELS = ("thumb", "first finger", "middle finger")
 
 

@@ -18,7 +18,7 @@ from eval.holding import HOLDING_FORCE_N, HOLDING_TORQUE_NM, run_holding_matrix
 from eval.sensor_report import write_sensor_report
 
 
-PAPER_POLICIES = ("gmm-bayes", "gmm-ml", "threshold", "load-share", "never")
+PAPER_POLICIES = ("gmm-bayes", "gmm-ml", "gmm-bayes-k4", "threshold", "load-share", "clock", "count", "never")
 
 
 def write_paper_report(out_dir: Path, workers: int = 2) -> dict:

@@ -14,7 +14,9 @@
   slide joints, position-servoed with an arm's stiffness, see ``world``) reaches the object's
   centre and closes on it.  The hand holds the object through a light pad on three frictional
   slide joints (``world.set_grip_capacity``): the pad sticks to the hand while the force it passes
-  is below the grip's capacity and slides in the hand beyond it.  That capacity is the receiver's
+  is below the grip's capacity and slides in the hand beyond it.  (Each axis holds capacity / √3,
+  so the transmitted force's norm never exceeds the capacity; along a single axis the grip holds
+  58 % of it — a box, not a sphere, the price of MuJoCo's per-joint friction.)  That capacity is the receiver's
   grip force turned into the load it can carry: it rises from zero at the onset to the receiver's
   maximum over the receiver's grip time (``PerturbationEvent.grip_capacity_at``), as a human
   receiver's grip force rises over a few hundred ms while the giver's falls (Mason & MacKenzie
@@ -34,8 +36,8 @@
   over its duration, then pulls harder (the tug of war of a missed handover): the hand's
   set-point moves on along the pull, but the arm's force stays within what the grip holds
   (``GRIP_DEMAND_FRACTION`` of the capacity: a person who feels the object slip eases off).  If
-  the object slips anyway by ``SLIP_OUT_M`` in the hand (released
-  while the grip could not carry it), the grip is lost: the hand opens and the object falls.
+  the object slips anyway by ``SLIP_OUT_M`` in the hand (released while the grip could not carry
+  it), the grip is lost: the hand opens and the object falls.
   Once the fingers let go, the object goes with the person's hand.
 
   An **unintended grasp** closes the same grip (its own receiver), moves the object a little along

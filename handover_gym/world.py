@@ -7,12 +7,13 @@ sit in ``sensordata``).  It knows nothing of policies or Gymnasium.
 Contacts are read from MuJoCo's own ``contact`` sensors, computed in C during ``mj_step``: one
 ``netforce`` sensor per BioTac skin (the total force the finger exerts on the object, world frame)
 and one per-contact sensor per skin (up to ``CONTACTS_PER_SKIN`` contacts: point, normal, force),
-the input of the BioTac model.  A Python loop over ``data.contact`` would cost about as much as
-the physics itself (DESIGN.md, Timing).
+the input of the BioTac model.  A Python loop over ``data.contact`` with ``mj_contactForce`` at every
+sample cost about as much again as the physics itself in a three-finger prototype (world/physics
+about 0.53), the contact sensors about 1 %.
 
 Physics options, each chosen for the grasp to hold as a real one does:
 
-- ``timestep`` 1 ms: DESIGN.md allows 1-2 ms; at 1 ms the 5 ms foam contact time constant spans
+- ``timestep`` 1 ms (the benchmark's design allows 1-2 ms); at 1 ms the 5 ms foam contact time constant spans
   five steps (MuJoCo needs >= 2) and one 10 ms sensor sample is ten substeps in C.
 - ``integrator`` implicitfast: joint damping and the position servos are integrated implicitly,
   so the light finger links (armature 0.0002 kg·m²) do not ring.
