@@ -153,3 +153,11 @@ def test_an_env_patience_longer_than_the_scenarios_extends_the_episode():
     outcome = play(env, pull_scenario(grip_time=0.3))
     assert outcome["status"] == "missed_handover"
     assert outcome["time_s"] == pytest.approx(ONSET_S + 4.0, abs=0.011)  # past the scenario's 4 s
+
+
+def test_a_release_just_before_the_end_is_judged_by_what_the_object_does(env):
+    """Issue 12 item 3: the end of the scenario does not decide a release; the object does."""
+    pull = PerturbationEvent("pull", 2.0, 1.0, 4.0, grip_time=3.0, grip_capacity=1.0, lead=0.0)  # too weak
+    scenario = Scenario(ObjectSpec("cube"), (pull,), duration=4.0)  # the patience ends with the scenario
+    outcome = play(env, scenario, release_at_s=scenario.duration - 0.05)
+    assert outcome["status"] == "drop" and outcome["time_s"] > scenario.duration
