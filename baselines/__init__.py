@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 from handover_gym.policy import ReleasePolicy
 
-BASELINES = ("never", "threshold", "load-share", "gmm-bayes", "gmm-ml")
+BASELINES = ("never", "threshold", "load-share", "gmm-bayes", "gmm-ml", "gmm-bayes-k4", "clock", "count")
 
 
 class ParameterRange(NamedTuple):
@@ -36,6 +36,11 @@ PARAMETER_RANGES = {
     # (1e-3, 1 - 1e-3)), <= 0 releases at the first event.
     "gmm-bayes": ParameterRange(0.0, 1.0, "the posterior threshold th"),
     "gmm-ml": ParameterRange(0.0, 1.0, "the maximum-likelihood threshold th"),
+    "gmm-bayes-k4": ParameterRange(0.0, 1.0, "the posterior threshold th"),
+    # The leak detectors: a release time within the spec's longest scenario, a load-change count
+    # (an integer, checked by make_baseline) of at most 100 events.
+    "clock": ParameterRange(0.0, 30.0, "the release time in s"),
+    "count": ParameterRange(0.0, 100.0, "the load change to release at (an integer)"),
 }
 
 
@@ -64,10 +69,12 @@ def parse_parameter(name: str) -> tuple[str, float | None]:
 
 def make_baseline(name: str) -> ReleasePolicy:
     """A policy by name; ``NAME@VALUE`` overrides its tuned parameter (``threshold@0.45``: Δf in N;
-    ``load-share@0.5``: the load fraction; ``gmm-bayes@0.97``, ``gmm-ml@0.9``: the threshold th),
-    inside its ``PARAMETER_RANGES`` interval."""
-    from baselines.gmm_bayes import GmmBayesPolicy, load_model
-    from baselines.rules import LoadChangeThreshold, LoadShare, NeverRelease
+    ``load-share@0.5``: the load fraction; ``gmm-bayes@0.97``, ``gmm-ml@0.9``: the threshold th;
+    ``clock@2.5``: the release time in s; ``count@2``: the load change to release at).
+    ``gmm-bayes-k4`` is the GMM–Bayes rule on the mixtures with the paper's K = 4 (pull) and 5
+    (other) components instead of the BIC's choice.  Each value must lie inside its ``PARAMETER_RANGES`` interval."""
+    from baselines.gmm_bayes import PAPER_K_MODEL_FILE, GmmBayesPolicy, load_model
+    from baselines.rules import LoadChangeThreshold, LoadShare, NeverRelease, ReleaseAtCount, ReleaseAtTime
 
     base, parameter = parse_parameter(name)
     if base == "never":
@@ -76,6 +83,15 @@ def make_baseline(name: str) -> ReleasePolicy:
         policy = LoadChangeThreshold() if parameter is None else LoadChangeThreshold(threshold_N=parameter)
     elif base == "load-share":
         policy = LoadShare() if parameter is None else LoadShare(fraction=parameter)
+    elif base == "clock":
+        policy = ReleaseAtTime() if parameter is None else ReleaseAtTime(time_s=parameter)
+    elif base == "count":
+        if parameter is not None and parameter != int(parameter):
+            raise ValueError(f"policy {name!r}: count@K needs an integer K in [1, 99]")
+        policy = ReleaseAtCount() if parameter is None else ReleaseAtCount(count=int(parameter))
+    elif base == "gmm-bayes-k4":
+        model = load_model(PAPER_K_MODEL_FILE)
+        policy = GmmBayesPolicy(model if parameter is None else model.with_thresholds(posterior=parameter))
     elif base == "gmm-bayes":
         model = load_model()
         policy = GmmBayesPolicy(model if parameter is None else model.with_thresholds(posterior=parameter))

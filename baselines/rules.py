@@ -1,4 +1,5 @@
-"""Rule baselines: never release, quick release on a load change, and load sharing.
+"""Rule baselines: never release, quick release on a load change, load sharing, and the two leak
+detectors (``clock``, ``count``) that read no force at all but the time or the number of events.
 
 All read the ``features`` observation (forces divided by ``FORCE_SCALE_N``) through its named
 fields: ``LOAD``, the load force ᴮf_L = Σ_j ᴮf_j, and ``LOAD_CHANGE``, the paper's event statistic
@@ -10,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from handover_gym.observations import FORCE_SCALE_N, LOAD, LOAD_CHANGE
+from handover_gym.session import CONTROL_PERIOD_S
 
 
 class NeverRelease:
@@ -30,8 +32,8 @@ class LoadChangeThreshold:
 
     name = "threshold"
 
-    # 0.8 N: chosen on the validation suite by ``handover tune`` (success rate 66.5 %, candidates
-    # 0.3-1.3 N; see baselines.tuning)
+    # 0.8 N: chosen on the v1 validation suite by ``handover tune`` (success rate 45.0 %, against
+    # 35.0 % at 0.45 N and 14.0 % at 0.3 N; see eval.tuning)
     def __init__(self, threshold_N: float = 0.8):
         self.threshold = threshold_N / FORCE_SCALE_N
 
@@ -50,9 +52,9 @@ class LoadShare:
 
     name = "load-share"
 
-    # fraction 0.6: chosen on the validation suite by ``handover tune`` (success rate 58 %,
-    # candidates 0.3-0.75); 3 samples (30 ms) so that one noisy sample does not release
-    def __init__(self, fraction: float = 0.6, samples: int = 3):
+    # fraction 0.5: chosen on the v1 validation suite by ``handover tune`` (success rate 39.0 %,
+    # against 37.5 % at 0.7); 3 samples (30 ms) so that one noisy sample does not release
+    def __init__(self, fraction: float = 0.5, samples: int = 3):
         self.fraction, self.samples = fraction, samples
         self.reference: np.ndarray | None = None
         self.below = 0
@@ -67,3 +69,52 @@ class LoadShare:
         share = float(load @ self.reference) / max(float(self.reference @ self.reference), 1e-12)
         self.below = self.below + 1 if share < self.fraction else 0
         return int(self.below >= self.samples)
+
+
+class ReleaseAtTime:
+    """A leak detector: let go at a fixed time ``time_s`` after the episode's start, whatever the
+    hand feels (issue 9).  On a benchmark whose timing tells nothing it cannot beat ``never`` by
+    much; if it does, the scenarios give the answer away."""
+
+    name = "clock"
+
+    # 4.5 s: chosen on the v1 validation suite by ``handover tune`` (success rate 22.0 %, candidates
+    # 1.5-4.5 s: 10.0-22.0 %; ``never`` scores 34.5 %: the timing leaks nothing a clock can use)
+    def __init__(self, time_s: float = 4.5):
+        self.time_s = time_s
+        self.samples = 0
+
+    def reset(self) -> None:
+        self.samples = 0
+
+    def act(self, observation: np.ndarray) -> int:
+        self.samples += 1  # one call per sensor sample (CONTROL_PERIOD_S)
+        return int(self.samples * CONTROL_PERIOD_S > self.time_s + 1e-9)
+
+
+class ReleaseAtCount:
+    """A leak detector: let go at the ``count``-th load change — the ``count``-th time Δᴮf_L rises
+    above ``threshold_N`` after ``quiet_samples`` below it — whatever the change looks like
+    (issue 9).  It reads the event count a script would give away, not the touch of a pull."""
+
+    name = "count"
+
+    # count 3: chosen on the v1 validation suite by ``handover tune`` (success rate 21.0 %, tied
+    # with 2 and fewer false releases; 1: 14.0 %; ``never`` 34.5 %).  Threshold 0.3 N, about the
+    # event detector's Δf_th (0.37 N in the shipped model); 20 quiet samples (0.2 s) so that one
+    # event's ripples count once
+    def __init__(self, count: int = 3, threshold_N: float = 0.3, quiet_samples: int = 20):
+        self.count, self.threshold, self.quiet_samples = count, threshold_N / FORCE_SCALE_N, quiet_samples
+        self.seen, self.quiet = 0, quiet_samples
+
+    def reset(self) -> None:
+        self.seen, self.quiet = 0, self.quiet_samples
+
+    def act(self, observation: np.ndarray) -> int:
+        if observation[LOAD_CHANGE] > self.threshold:
+            if self.quiet >= self.quiet_samples:
+                self.seen += 1
+            self.quiet = 0
+        else:
+            self.quiet += 1
+        return int(self.seen >= self.count)

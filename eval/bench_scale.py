@@ -26,7 +26,7 @@ import numpy as np
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.vector import BatchedVectorEnv, make_env_fn
 
-ENV_ID = "handover_gym/ShadowHandover-v0"
+ENV_ID = "handover_gym/ShadowHandover-v1"
 OBJECT = {"shape": "cube"}
 STEPS = 1000  # per env, after a warm-up of WARMUP_STEPS
 WARMUP_STEPS = 50

@@ -17,5 +17,5 @@ from gymnasium.envs.registration import register
 
 # No passive env checker: it is left broken by a first reset that raises (a user's bad scenario);
 # the tests run Gymnasium's check_env on the env instead.
-register(id="handover_gym/ShadowHandover-v0", entry_point="handover_gym.env:ShadowHandoverEnv",
+register(id="handover_gym/ShadowHandover-v1", entry_point="handover_gym.env:ShadowHandoverEnv",
          disable_env_checker=True)

@@ -1,4 +1,4 @@
-"""``handover_gym/ShadowHandover-v0``: the API, determinism, outcomes, rendering, bad input."""
+"""``handover_gym/ShadowHandover-v1``: the API, determinism, outcomes, rendering, bad input."""
 
 import gymnasium as gym
 import numpy as np
@@ -11,7 +11,7 @@ from handover_gym.scenarios import PerturbationEvent, Scenario, SensorSpec, pape
 from handover_gym.observations import F_B, F_E, FORCE_SCALE_N
 from handover_gym.sensing import OracleForceSource
 
-ENV_ID = "handover_gym/ShadowHandover-v0"
+ENV_ID = "handover_gym/ShadowHandover-v1"
 
 
 @pytest.fixture(scope="module")

@@ -163,7 +163,7 @@ def test_the_env_keeps_a_bounded_number_of_objects_and_rebuilds_them_the_same(mo
 
 
 def test_a_bad_scenario_does_not_poison_a_gym_make_env():
-    env = gym.make("handover_gym/ShadowHandover-v0", grasp_bank_size=1)
+    env = gym.make("handover_gym/ShadowHandover-v1", grasp_bank_size=1)
     bad = {"object": {"shape": "blob"}, "events": [], "duration": 1.0}
     with pytest.raises(ValueError, match="object.shape"):
         env.reset(seed=0, options={"scenario": bad})

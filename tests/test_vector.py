@@ -7,7 +7,7 @@ import pytest
 import handover_gym  # noqa: F401
 from handover_gym.vector import BatchedVectorEnv
 
-ENV_ID = "handover_gym/ShadowHandover-v0"
+ENV_ID = "handover_gym/ShadowHandover-v1"
 NUM_ENVS, STEPS = 3, 260
 
 

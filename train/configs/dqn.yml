@@ -1,6 +1,6 @@
 # DQN on the `features` observation, rl-zoo3's format (python -m rl_zoo3.train --algo dqn
-# --env handover_gym/ShadowHandover-v0 --gym-packages handover_gym --conf-file train/configs/dqn.yml)
-handover_gym/ShadowHandover-v0:
+# --env handover_gym/ShadowHandover-v1 --gym-packages handover_gym --conf-file train/configs/dqn.yml)
+handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
   n_envs: 2
   n_timesteps: !!float 1.2e5

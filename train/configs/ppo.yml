@@ -1,6 +1,6 @@
 # PPO on the `features` observation, rl-zoo3's format (python -m rl_zoo3.train --algo ppo
-# --env handover_gym/ShadowHandover-v0 --gym-packages handover_gym --conf-file train/configs/ppo.yml)
-handover_gym/ShadowHandover-v0:
+# --env handover_gym/ShadowHandover-v1 --gym-packages handover_gym --conf-file train/configs/ppo.yml)
+handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
   n_envs: 2               # the machine's 2 cores
   n_timesteps: !!float 1.2e5

@@ -1,7 +1,7 @@
 # RecurrentPPO (sb3-contrib) on the `features` observation, rl-zoo3's format (python -m
-# rl_zoo3.train --algo ppo_lstm --env handover_gym/ShadowHandover-v0 --gym-packages handover_gym
+# rl_zoo3.train --algo ppo_lstm --env handover_gym/ShadowHandover-v1 --gym-packages handover_gym
 # --conf-file train/configs/recurrent_ppo.yml): the LSTM sees how forces evolve, no frame stack
-handover_gym/ShadowHandover-v0:
+handover_gym/ShadowHandover-v1:
   policy: MlpLstmPolicy
   n_envs: 2
   n_timesteps: !!float 8e4
