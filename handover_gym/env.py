@@ -115,6 +115,13 @@ class ShadowHandoverEnv(gym.Env):
     effort controller's references captured.  Without ``options["scenario"]`` the scenario is
     drawn from ``scenarios.sample`` with the env's generator.
 
+    ## Info
+
+    Every step's ``info`` holds ground truth a policy must not read (the harness never gives it to
+    one): ``time_s``, ``active_events`` (the event types in progress), ``pull_in_progress``,
+    ``receiver_can_carry`` (a pull's grip already holds the object's weight: a release now hands
+    over; the supervised reference's label) and ``released``; the last step adds ``outcome``.
+
     ## Episode End
 
     ``terminated`` when the outcome is decided: ``info["outcome"]`` holds its status and its figures
@@ -385,6 +392,7 @@ class ShadowHandoverEnv(gym.Env):
             "time_s": t,
             "active_events": [e.type for e in session.person.active_events(t)],
             "pull_in_progress": self._tracker.pull_in_progress(t),
+            "receiver_can_carry": session.person.can_carry,
             "released": session.released_at_s is not None,
         }
 

@@ -114,6 +114,14 @@ class Person:
         w = self.world
         return bool(w.data.eq_active[w.person_grip_eq_id])
 
+    @property
+    def can_carry(self) -> bool:
+        """A pull's grip is closed and holds the object's weight on its vertical axis (each of the
+        pad's axes holds capacity / sqrt 3): released now, the person would carry the object.
+        Ground truth for labels and analysis, never an observation."""
+        return (self.grip is not None and self.grip.is_pull and not self.grip_lost and self.holding
+                and self.capacity_N / math.sqrt(3.0) >= self.weight_N)
+
     def active_events(self, t: float) -> list[PerturbationEvent]:
         """Events in progress at ``t`` (a pull stays in progress from its onset on)."""
         return [e for e in self.events if e.start <= t < e.end]

@@ -161,3 +161,20 @@ def test_a_release_just_before_the_end_is_judged_by_what_the_object_does(env):
     scenario = Scenario(ObjectSpec("cube"), (pull,), duration=4.0)  # the patience ends with the scenario
     outcome = play(env, scenario, release_at_s=scenario.duration - 0.05)
     assert outcome["status"] == "drop" and outcome["time_s"] > scenario.duration
+
+
+def test_info_says_when_the_receiver_can_carry_and_a_release_then_hands_over(env):
+    """``info["receiver_can_carry"]`` (the classifier's label) turns on once the building grip holds
+    the weight, and a release at that first sample is a handover; before it, a drop."""
+    scenario = pull_scenario(grip_time=1.0)
+    _, info = env.reset(seed=0, options={"scenario": scenario})
+    flags = []
+    while not info.get("outcome"):
+        _, _, _, _, info = env.step(0)
+        flags.append((info["time_s"], info["pull_in_progress"], info["receiver_can_carry"]))
+    first_carry_s = next(t for t, _, carry in flags if carry)
+    assert ONSET_S < first_carry_s < ONSET_S + 1.0
+    assert all(pull for t, pull, carry in flags if carry)  # never outside a pull
+    assert all(carry for t, _, carry in flags if first_carry_s <= t < ONSET_S + 2.0)
+    assert play(env, scenario, release_at_s=first_carry_s)["status"] == "handover"
+    assert play(env, scenario, release_at_s=first_carry_s - 0.2)["status"] == "drop"

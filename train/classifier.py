@@ -8,8 +8,9 @@ training distribution, with the answer given, it shows how well the observation 
   ``DATA_SEED + i``, never a suite) in which the hand never releases, so that every episode runs
   through its pull; one labelled sample per step.
 * **Label**: ``release_is_right(info)``, the one place that says what a right release is.  On v0 it
-  is ``info["pull_in_progress"]`` (a pull has begun; any release from then on hands over); on v1
-  switch it to the ground truth of "a pull in progress and the receiver able to hold".
+  was ``info["pull_in_progress"]`` (a pull has begun; any release from then on handed over); on v1
+  it is ``info["receiver_can_carry"]``: a pull's grip is closed and already holds the object's
+  weight (``Person.can_carry``), so a release now hands over instead of dropping.
 * **Model**: inputs standardised by the training data's mean and std; 2 hidden layers of 64 (ReLU);
   binary cross-entropy weighted by the class ratio; Adam.
 * **Threshold**: the release fires when the predicted probability crosses ``threshold``, chosen
@@ -42,8 +43,8 @@ EPOCHS, BATCH, LEARNING_RATE = 20, 512, 1e-3
 
 
 def release_is_right(info: dict) -> bool:
-    """The label: is releasing right at this sample?  (v0: a pull has begun.)"""
-    return bool(info["pull_in_progress"])
+    """The label: is releasing right at this sample?  (A pull's grip already carries the weight.)"""
+    return bool(info["receiver_can_carry"])
 
 
 class FrameStack:
