@@ -16,7 +16,7 @@ from train.agents import AgentPolicy, load_model, make_agent
 from train.selection import evaluate_on_validation, validation_scenarios
 from train.train import CONFIG_DIR, CONFIG_FILES, load_config, train
 
-TINY = {  # a few hundred steps, one in-process env (PPO keeps two workers: the SubprocVecEnv path)
+TINY = {  # a few hundred steps on one worker (PPO keeps two envs: a worker stepping a block)
     "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
     "dqn": {"n_envs": 1, "learning_starts": 50, "buffer_size": 2000, "train_freq": 4, "target_update_interval": 100},
     "recurrent-ppo": {"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1},
@@ -186,7 +186,7 @@ def test_smoke_trained_agent_plays_paper_episodes_through_the_harness(trained, t
 def test_classifier_round_trip_and_label(tmp_path):
     from train.classifier import ClassifierPolicy, collect, fit, release_is_right
 
-    assert release_is_right({"pull_in_progress": True}) and not release_is_right({"pull_in_progress": False})
+    assert release_is_right({"receiver_can_carry": True}) and not release_is_right({"receiver_can_carry": False})
     inputs, labels = collect(2)
     assert inputs.shape == (len(labels), 4 * 31) and 0 < labels.mean() < 1
     net, mean, std = fit(inputs[:300], labels[:300])

@@ -7,5 +7,3 @@ agent is trained on is ``ENV_ID``, the one place to change when the env's versio
 """
 
 ENV_ID = "handover_gym/ShadowHandover-v1"
-# "module:id" makes each SubprocVecEnv worker import handover_gym, which registers the env
-VEC_ENV_ID = f"handover_gym:{ENV_ID}"

@@ -4,7 +4,8 @@ Reads the algorithm's hyperparameters from ``train/configs/<algo>.yml`` (rl-zoo3
 id as key; ``policy``, ``n_envs``, ``n_timesteps``, ``env_wrapper``, ``env_kwargs``, ``frame_stack``
 and ``policy_kwargs`` as rl-zoo3 reads them, every other key an argument of the SB3 algorithm), and
 this script's own settings from the file's ``handover_train`` entry (rl-zoo3 ignores it).  Trains on
-``n_envs`` ``SubprocVecEnv`` workers of ``train.ENV_ID`` and writes into ``--out``:
+``n_envs`` envs of ``train.ENV_ID`` on the batched vector env (``handover_gym.vector``: each of
+``n_workers`` processes steps a block of envs per message) and writes into ``--out``:
 
 ==================  =============================================================================
 file                content
@@ -73,7 +74,7 @@ if __package__ in (None, ""):  # run as a script: python train/train.py
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from train import ENV_ID, VEC_ENV_ID
+from train import ENV_ID
 from train.agents import SB3_ALGOS, AgentPolicy, algo_class
 from train.selection import evaluate_on_validation, read_log
 
@@ -88,6 +89,7 @@ TRAIN_DEFAULTS = {
     "eval_freq": 10_000,  # env steps between validation evaluations (~25 episodes of training)
     "eval_episodes": 40,  # validation scenarios per evaluation (~15 s on one core)
     "checkpoint_freq": 10_000,
+    "n_workers": None,  # processes of the batched vector env (None: one per core, at most n_envs)
 }
 LOG_FILE, BEST_FILE, FINAL_FILE, INFO_FILE, CHECKPOINTS = (
     "evaluations.jsonl", "best.zip", "final.zip", "train.json", "checkpoints")
@@ -113,16 +115,19 @@ def _import_object(dotted: str):
     return getattr(__import__(module, fromlist=[name]), name)
 
 
-def make_vec_env_for(hyperparams: dict, seed: int):
-    """``n_envs`` workers (``SubprocVecEnv``; in-process when 1) of the env, wrapped as configured."""
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecFrameStack
+def make_vec_env_for(hyperparams: dict, seed: int, n_workers: int | None = None):
+    """``n_envs`` envs, wrapped as configured, on ``n_workers`` processes of the batched vector env
+    (``handover_gym.vector``: each worker steps a block of envs per message; default one worker
+    per core, at most ``n_envs``; the config's ``handover_train.n_workers``), seeded ``seed + i``, with SB3's episode statistics."""
+    from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor
+
+    from train.vec_env import BatchedSB3VecEnv
 
     n_envs = int(hyperparams.get("n_envs", 1))
-    wrapper = hyperparams.get("env_wrapper")
-    vec = make_vec_env(VEC_ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=hyperparams.get("env_kwargs") or {},
-                       wrapper_class=_import_object(wrapper) if wrapper else None,
-                       vec_env_cls=SubprocVecEnv if n_envs > 1 else DummyVecEnv)
+    vec = BatchedSB3VecEnv(ENV_ID, n_envs, num_workers=n_workers,
+                           env_kwargs=hyperparams.get("env_kwargs") or {}, wrapper_path=hyperparams.get("env_wrapper"))
+    vec.seed(seed)
+    vec = VecMonitor(vec)
     if hyperparams.get("frame_stack"):
         vec = VecFrameStack(vec, int(hyperparams["frame_stack"]))
     return vec
@@ -254,7 +259,7 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     out.mkdir(parents=True, exist_ok=True)
-    env = make_vec_env_for(hyperparams, seed)
+    env = make_vec_env_for(hyperparams, seed, settings["n_workers"])
     checkpoint = latest_checkpoint(out)
     if checkpoint is None:
         model = build_model(algo, hyperparams, settings, env, seed)

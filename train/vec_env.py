@@ -9,18 +9,33 @@ lengths for SB3's logger come from wrapping this in ``VecMonitor``.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import partial
 
+import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from handover_gym.vector import BatchedVectorEnv
 
 
-class BatchedSB3VecEnv(VecEnv):
-    """``num_envs`` copies of ``env_id`` on ``num_workers`` processes, each stepping a block of them."""
+def _make_wrapped_env(env_id: str, wrapper_path: str | None, env_kwargs: dict) -> gym.Env:
+    """``gym.make(env_id, **env_kwargs)`` wrapped in the class named by ``wrapper_path`` (a dotted
+    path, imported in the worker process), without the passive env checker."""
+    env = gym.make(env_id, disable_env_checker=True, **env_kwargs)
+    if wrapper_path:
+        module, _, name = wrapper_path.rpartition(".")
+        env = getattr(__import__(module, fromlist=[name]), name)(env)
+    return env
 
-    def __init__(self, env_id: str, num_envs: int, num_workers: int | None = None, env_kwargs: dict | None = None):
-        self.batched = BatchedVectorEnv.make(env_id, num_envs, num_workers, **(env_kwargs or {}))
+
+class BatchedSB3VecEnv(VecEnv):
+    """``num_envs`` copies of ``env_id`` (each wrapped in ``wrapper_path``'s class, if given) on
+    ``num_workers`` processes, each stepping a block of them."""
+
+    def __init__(self, env_id: str, num_envs: int, num_workers: int | None = None, env_kwargs: dict | None = None,
+                 wrapper_path: str | None = None):
+        factory = partial(_make_wrapped_env, env_id, wrapper_path, dict(env_kwargs or {}))
+        self.batched = BatchedVectorEnv([factory] * num_envs, num_workers)
         super().__init__(num_envs, self.batched.single_observation_space, self.batched.single_action_space)
         self._actions: np.ndarray | None = None
 

@@ -2,7 +2,7 @@
 # --env handover_gym/ShadowHandover-v1 --gym-packages handover_gym --conf-file train/configs/dqn.yml)
 handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
-  n_envs: 2
+  n_envs: 8                 # on 2 worker processes of 4 envs each (the batched vector env)
   n_timesteps: !!float 1.2e5
   env_wrapper: train.wrappers.CollapseAfterRelease
   env_kwargs: {observation: features}
@@ -10,8 +10,8 @@ handover_gym/ShadowHandover-v1:
   buffer_size: 100000       # ~250 episodes; 124 floats x 2 per transition: ~100 MB checkpointed, fits
   learning_starts: 5000
   batch_size: 64
-  train_freq: 4
-  gradient_steps: 1
+  train_freq: 1             # every vector step (8 transitions) ...
+  gradient_steps: 1         # ... one gradient step
   target_update_interval: 2000
   gamma: 0.995
   learning_rate: !!float 5e-4

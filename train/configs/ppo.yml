@@ -2,12 +2,12 @@
 # --env handover_gym/ShadowHandover-v1 --gym-packages handover_gym --conf-file train/configs/ppo.yml)
 handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
-  n_envs: 2               # the machine's 2 cores
+  n_envs: 8               # on 2 worker processes of 4 envs each (the batched vector env)
   n_timesteps: !!float 1.2e5
   env_wrapper: train.wrappers.CollapseAfterRelease
   env_kwargs: {observation: features}
   frame_stack: 4          # 4 windows (40 ms apart): how the load evolves over the last 0.08 s
-  n_steps: 1024           # x 2 envs = ~5 episodes per worker per update
+  n_steps: 256            # x 8 envs = 2048 steps (~6 episodes) per update
   batch_size: 256
   n_epochs: 10
   gamma: 0.995            # horizon ~200 steps = 2 s, the pull's patience

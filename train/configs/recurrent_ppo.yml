@@ -3,11 +3,11 @@
 # --conf-file train/configs/recurrent_ppo.yml): the LSTM sees how forces evolve, no frame stack
 handover_gym/ShadowHandover-v1:
   policy: MlpLstmPolicy
-  n_envs: 2
+  n_envs: 8               # on 2 worker processes of 4 envs each (the batched vector env)
   n_timesteps: !!float 8e4
   env_wrapper: train.wrappers.CollapseAfterRelease
   env_kwargs: {observation: features}
-  n_steps: 1024
+  n_steps: 256            # x 8 envs = 2048 steps per update
   batch_size: 256
   n_epochs: 5
   gamma: 0.995
