@@ -65,13 +65,14 @@ class ObjectSpec:
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
             raise ValueError(f"object.shape must be one of {SHAPES}, got {self.shape!r}")
+        from handover_gym.scenarios import check_number  # scenarios imports this module's ObjectSpec
+
         for key, value, (lo, hi) in (
             ("size", self.size, SIZE_RANGE_M),
             ("mass", self.mass, MASS_RANGE_KG),
             ("friction", self.friction, FRICTION_RANGE),
         ):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= float(value) <= hi:
-                raise ValueError(f"object.{key} must be a number in [{lo}, {hi}], got {value!r}")
+            check_number(f"object.{key}", value, lo, hi)
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -122,9 +122,15 @@ def check_keys(where: str, data, allowed: tuple[str, ...], required: tuple[str, 
 
 
 def check_number(key: str, value, lo: float, hi: float) -> float:
-    """``value`` as a float if it is a real number (not a bool) in [lo, hi]; else ``ValueError``."""
-    if (isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating))
-            or not lo <= float(value) <= hi):
+    """``value`` as a float if it is a real number (not a bool) in [lo, hi]; else ``ValueError``
+    (also for an integer too large for a float, such as JSON's ``10**400``)."""
+    in_range = False
+    if not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating)):
+        try:
+            in_range = lo <= float(value) <= hi
+        except OverflowError:
+            in_range = False
+    if not in_range:
         raise ValueError(f"{key} must be a number in [{lo}, {hi}], got {value!r}")
     return float(value)
 

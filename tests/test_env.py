@@ -237,7 +237,8 @@ def test_video_command_writes_a_clip_releasing_at_the_given_time(tmp_path):
     import imageio.v2 as imageio
 
     scenario = tmp_path / "pull.json"
-    scenario.write_text(json.dumps(with_pull(pull_start=0.2, duration=1.2).to_dict()))
+    strong_receiver = PerturbationEvent("pull", 0.2, 1.0, 4.0, grip_time=0.0, grip_capacity=15.0)  # carries at once
+    scenario.write_text(json.dumps(Scenario(ObjectSpec("cube"), (strong_receiver,), duration=2.2).to_dict()))
     out = subprocess.run([sys.executable, "-m", "eval.cli", "video", "--scenario", str(scenario),
                           "--out", str(tmp_path / "clip.mp4"), "--release-at", "0.5"],
                          capture_output=True, text=True, check=True)

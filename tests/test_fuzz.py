@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.objects import SHAPES
-from handover_gym.scenarios import EVENT_TYPES, Scenario, event_magnitude_range
+from handover_gym.scenarios import EVENT_TYPES, PATIENCE_S, Scenario, event_magnitude_range
 
 SCALE = int(os.environ.get("HANDOVER_FUZZ_SCALE", "1"))
 # cases per test: a scenario case costs ~10 ms (one shared env), an env-kwargs case ~0.2 s (a new env)
@@ -39,9 +39,7 @@ QUIET = {"object": {"shape": "cube"}, "events": [], "duration": 0.5}
 EPISODE_STEPS = 200  # QUIET's outcome is decided by 0.5 s (held), or soon after a release (the fall)
 UNKNOWN_KEY = "zzz_unknown"
 
-# Not yet here, a hole of issue 12 item 5: an integer too large for a float (10**400, valid JSON)
-# raises OverflowError in the scenario spec's number check.
-HOSTILE_NUMBERS = [math.nan, math.inf, -math.inf, -1.0, -1e-9, 0.0, 1e6, 1e308, -1e308, 5e-324,
+HOSTILE_NUMBERS = [math.nan, math.inf, -math.inf, -1.0, -1e-9, 0.0, 1e6, 1e308, -1e308, 5e-324, 10**400,
                    True, False, None, "1", [], {}, [1.0]]
 HOSTILE_NAMES = ["", "blob", "CUBE", 1, None, ["cube"], {}]
 HOSTILE_DIRECTIONS = [[0.0, 0.0, 0.0], [math.nan, 0.0, 1.0], [math.inf, 0.0, 0.0], [1.0, 0.0], [1.0, 0.0, 0.0, 0.0],
@@ -64,6 +62,8 @@ def valid_events(draw):
     events = []
     for _ in range(draw(st.integers(0, 2))):
         event_type = draw(st.sampled_from([t for t in EVENT_TYPES if t != "pull"]))
+        if event_type == "grasp" and any(e["type"] == "grasp" for e in events):
+            event_type = "push"  # the person's hand grips once at a time (the spec refuses overlapping grips)
         lo, hi = event_magnitude_range(event_type)
         direction = draw(st.none() | st.lists(unit_floats(-1.0, 1.0), min_size=3, max_size=3)
                          .filter(lambda d: np.linalg.norm(d) > 0.1))
@@ -81,9 +81,12 @@ def valid_events(draw):
 @st.composite
 def valid_scenarios(draw):
     # the object's numbers keep their defaults: every case reuses one of few cached grasps
-    return {"object": {"shape": draw(st.sampled_from(SHAPES))}, "events": draw(valid_events()),
+    events = draw(valid_events())
+    pull_starts = [e["start"] for e in events if e["type"] == "pull"]
+    duration = draw(unit_floats(0.5, 1.0)) + (pull_starts[0] + PATIENCE_S if pull_starts else 0.0)  # a pull's patience fits
+    return {"object": {"shape": draw(st.sampled_from(SHAPES))}, "events": events,
             "sensor": {"noise_scale": draw(unit_floats(0.0, 5.0)), "drift_scale": draw(unit_floats(0.0, 5.0))},
-            "duration": draw(unit_floats(0.5, 1.0))}
+            "duration": duration}
 
 
 def hostile_for(key: str):
@@ -103,9 +106,9 @@ SCENARIO_MAYBE_VALID = {"events": ([],), "sensor": ({}, None), "direction": (Non
 SCENARIO_REQUIRED = {"scenario": ("object", "events"), "object": ("shape",),
                      "event": ("type", "start", "duration", "magnitude"), "sensor": ()}
 NUMBER_MAYBE_VALID = (0.0, 5e-324)
-# Holes of issue 12 item 5 (the spec's own checks, being rewritten): accepted though invalid.
-# Each is (key, value); remove it here when the spec refuses it.
-KNOWN_HOLES = {("friction", True)}
+# Holes of the spec's own checks: accepted though invalid, each (key, value); none left (issue 12
+# item 5 closed ``friction: true``), and a new one must be listed here with its issue.
+KNOWN_HOLES: set = set()
 
 
 def maybe_valid(value, allowed) -> bool:
@@ -185,7 +188,7 @@ VALID_KWARGS = {
     "force_source": st.just("biotac"),  # "oracle" needs observation != "raw": drawn apart below
     "noise_scale": unit_floats(0.0, 3.0),
     "reward": st.sampled_from([None, {}, {"handover": 2.0}, {"drop": -5.0, "latency_cost_per_s": 0.0}]),
-    "patience_s": unit_floats(0.0, 3.0),
+    "patience_s": unit_floats(0.1, 3.0),  # env.PATIENCE_RANGE_S starts at 0.1 s
     "force_limit_N": unit_floats(0.5, 20.0),
     "grasp_bank_size": st.integers(1, 2),
     "render_mode": st.sampled_from([None, "rgb_array", "depth_array"]),
@@ -198,16 +201,14 @@ KWARG_HOSTILE = {
     "render_mode": HOSTILE_NAMES[:3] + [1, ["human"]],
     "reward": HOSTILE_CONTAINERS[1:] + [{UNKNOWN_KEY: 1.0}, {"held": math.nan}, {"false_release": -math.inf},
                                         {"held": "1"}, {"drop": None}],
-    # Not yet here, holes of issue 12 item 5 (SamplerRanges checks only two of its fields):
-    # {"shapes": ("blob",)} and {"sizes_m": (1.0,)} fail at reset without naming the sampler,
-    # {"max_events": 1.5} and {"force_N": (1e6, 1e6)} are accepted.
-    "sampler": HOSTILE_CONTAINERS[1:] + [{UNKNOWN_KEY: 1.0}, {"max_events": -1}, {"pull_probability": math.nan}],
+    "sampler": HOSTILE_CONTAINERS[1:] + [{UNKNOWN_KEY: 1.0}, {"max_events": -1}, {"pull_probability": math.nan},
+                                         {"shapes": ("blob",)}, {"sizes_m": (1.0,)}, {"max_events": 1.5},
+                                         {"force_N": (1e6, 1e6)}, {"max_events": 10**6}],
 }
 
 
 KWARG_MAYBE_VALID = {"object": (None, {}), "reward": ({},), "sampler": ({},), "noise_scale": NUMBER_MAYBE_VALID,
-                     "patience_s": NUMBER_MAYBE_VALID + (1e6, 1e308, math.inf),
-                     "force_limit_N": NUMBER_MAYBE_VALID + (1e6, 1e308, math.inf)}
+                     "patience_s": (), "force_limit_N": ()}  # [0.1, 10] s and [0.1, 100] N: no hostile value fits
 
 
 @st.composite

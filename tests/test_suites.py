@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from handover_gym.scenarios import PATIENCE_S, Scenario, paper_protocol, sample
+from handover_gym.scenarios import PATIENCE_S, SamplerRanges, Scenario, paper_protocol, sample
 from handover_gym.suites import SUITES, build_suite, load_suite
 
 
@@ -63,7 +63,10 @@ def test_suite_shapes_and_noise():
     assert {s.object.shape for s in load_suite("validation")} <= {"cube", "cylinder", "prism"}
     stressed = load_suite("noise-stress")
     assert all(s.sensor.noise_scale == 5.0 and s.sensor.drift_scale == 5.0 for s in stressed)
-    assert all(s.sensor.drift_scale == 1.0 for s in load_suite("validation"))
+    lo, hi = SamplerRanges().noise_scale  # the training distribution: noise and drift vary per scenario
+    validation = load_suite("validation")
+    assert all(lo <= s.sensor.noise_scale == s.sensor.drift_scale <= hi for s in validation)
+    assert len({s.sensor.noise_scale for s in validation}) > 100
 
 
 def test_any_json_file_of_scenarios_is_a_suite(tmp_path):

@@ -17,11 +17,11 @@ from train.selection import evaluate_on_validation, validation_scenarios
 from train.train import CONFIG_DIR, CONFIG_FILES, load_config, train
 
 TINY = {  # a few hundred steps on one worker (PPO keeps two envs: a worker stepping a block)
-    "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
+    "ppo": {"n_envs": 2, "n_steps": 128, "batch_size": 64, "n_epochs": 1},
     "dqn": {"n_envs": 1, "learning_starts": 50, "buffer_size": 2000, "train_freq": 4, "target_update_interval": 100},
     "recurrent-ppo": {"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1},
 }
-TINY_SETTINGS = {"eval_freq": 1000, "eval_episodes": 1, "checkpoint_freq": 200}
+TINY_SETTINGS = {"eval_freq": 1000, "eval_episodes": 1, "checkpoint_freq": 200, "n_workers": 1}
 
 
 def tiny_config(algo: str, tmp_path: Path) -> Path:
@@ -216,3 +216,49 @@ def test_seed_lists_are_checked():
     for bad in ("", "0,0", "a,1"):
         with pytest.raises(ValueError, match="seeds"):
             parse_seeds(bad)
+
+
+def test_seeds_as_ray_tasks_train_the_same_models_as_one_after_the_other(tmp_path):
+    """``--seeds 0,1 --backend ray``: each seed a Ray task; the same PPO models as the local runs."""
+    pytest.importorskip("ray")
+    import argparse
+
+    from stable_baselines3 import PPO
+
+    from train.train import run
+
+    config = tiny_config("ppo", tmp_path)
+    for backend in ("local", "ray"):
+        run(argparse.Namespace(algo="ppo", seed=0, seeds="0,1", steps=256, out=tmp_path / backend,
+                               config=config, backend=backend, address=None))
+    for seed in (0, 1):
+        local, ray_run = (PPO.load(tmp_path / b / f"seed-{seed}" / "final.zip", device="cpu") for b in ("local", "ray"))
+        for a, b in zip(local.policy.parameters(), ray_run.policy.parameters()):
+            assert torch.equal(a, b)
+    seed0, seed1 = (PPO.load(tmp_path / "ray" / f"seed-{s}" / "final.zip", device="cpu") for s in (0, 1))
+    assert not all(torch.equal(a, b) for a, b in zip(seed0.policy.parameters(), seed1.policy.parameters()))
+
+
+def test_sweep_space_names_a_bad_key_or_distribution(tmp_path):
+    from train.sweep import read_space
+
+    assert read_space(CONFIG_DIR / "ppo_sweep.yml", "ppo")["n_epochs"] == ("choice", [5, 10])
+    for text, named in (("lerning_rate: {uniform: [0.1, 0.2]}", "lerning_rate"),
+                        ("gamma: {normal: [0.9, 0.1]}", "gamma"), ("gamma: {uniform: [0.9]}", "gamma")):
+        (tmp_path / "space.yml").write_text(text)
+        with pytest.raises(ValueError, match=named):
+            read_space(tmp_path / "space.yml", "ppo")
+
+
+def test_ray_tune_sweep_keeps_the_trial_best_on_validation(tmp_path):
+    """Two trials of a tiny PPO on a local Ray instance: the sweep's best is the trial whose run
+    scored highest on validation, and its config is written out."""
+    pytest.importorskip("ray.tune")
+    from train.sweep import SCORE, sweep
+
+    (tmp_path / "space.yml").write_text("release_prior: {choice: [0.001, 0.3]}\n")
+    result = sweep("ppo", tmp_path / "space.yml", 2, 256, tmp_path / "sweep", base=tiny_config("ppo", tmp_path))
+    scores = [trial[SCORE] for trial in result["trials"]]
+    assert len(scores) == 2 and result["best"][SCORE] == max(scores)
+    best = yaml.safe_load((tmp_path / "sweep" / "best.yml").read_text())
+    assert best["handover_train"]["release_prior"] == result["best"]["values"]["release_prior"]

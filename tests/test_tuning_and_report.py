@@ -29,16 +29,16 @@ def test_tuning_reads_validation_only_and_keeps_the_best_candidate(tmp_path, mon
         summary = {}
         for family, values in CANDIDATES.items():
             for i, value in enumerate(values):
-                # the second and third candidates tie on success; the third releases falsely less
-                success = {1: 0.8, 2: 0.8}.get(i, 0.1 * i)
-                summary[f"{family}@{value}"] = _stats(success, 0.1 if i == 2 else 0.3)
+                # the first and second candidates tie on success; the second releases falsely less
+                success = {0: 0.8, 1: 0.8}.get(i, 0.1 * i)
+                summary[f"{family}@{value}"] = _stats(success, 0.1 if i == 1 else 0.3)
         return summary
 
     monkeypatch.setattr(eval.harness, "evaluate", evaluate)
     result = tune(tmp_path)
     assert loaded == ["validation"] and evaluated == [["validation-scenarios"]]
     for family, values in CANDIDATES.items():
-        assert result["chosen"][family] == {"value": values[2], "success_rate": pytest.approx(0.8)}
+        assert result["chosen"][family] == {"value": values[1], "success_rate": pytest.approx(0.8)}
 
 
 def test_paper_report_is_made_of_the_measured_figures(tmp_path, monkeypatch):

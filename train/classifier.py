@@ -37,8 +37,8 @@ HIDDEN = 64
 DATA_SEED = 500_000  # far from the other seeds of the project
 # the class-weighted loss (pos_weight ~2.3) inflates the probabilities, and a false release costs as
 # much as a missed pull while the release may come any of ~125 pull samples: the best thresholds
-# sit high (a first pilot's best was its highest candidate, 0.98), so the grid reaches 0.999
-THRESHOLDS = (0.5, 0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.999)
+# sit high (a v0 pilot's best was its highest candidate, 0.98; on v1, 0.999), so the grid reaches 0.9999
+THRESHOLDS = (0.5, 0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.999, 0.9995, 0.9999)
 EPOCHS, BATCH, LEARNING_RATE = 20, 512, 1e-3
 
 
@@ -153,7 +153,7 @@ class ClassifierPolicy:
                    meta["frames"], float(meta["threshold"]))
 
 
-def train_classifier(out: Path | str, episodes: int = 150, validation_episodes: int = 40, seed: int = 0) -> dict:
+def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: int = 40, seed: int = 0) -> dict:
     """Collect, fit, choose the threshold on validation, save ``out/classifier.pt`` (+ ``.json``)."""
     import torch
 
@@ -177,7 +177,7 @@ def train_classifier(out: Path | str, episodes: int = 150, validation_episodes: 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="train the supervised reference classifier")
     parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--episodes", type=int, default=150)
+    parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--validation-episodes", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)

@@ -301,12 +301,39 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def run(args: argparse.Namespace) -> dict:
-    """``--seed S --out DIR`` trains one run in DIR; ``--seeds 0,1,2 --out DIR`` one per seed, one
-    after the other, in DIR/seed-S."""
-    if args.seeds:
-        return {f"seed-{s}": train(args.algo, s, args.steps, Path(args.out) / f"seed-{s}", args.config)
-                for s in parse_seeds(args.seeds)}
-    return train(args.algo, args.seed, args.steps, args.out, args.config)
+    """``--seed S --out DIR`` trains one run in DIR; ``--seeds 0,1,2 --out DIR`` one per seed in
+    DIR/seed-S: one after the other (``--backend local``), or as Ray tasks on a cluster
+    (``--backend ray [--address ADDR]``, each task reserving ``n_workers`` + 1 CPUs: the env
+    workers and the learner)."""
+    if not args.seeds:
+        return train(args.algo, args.seed, args.steps, args.out, args.config)
+    seeds = parse_seeds(args.seeds)
+    runs = [(args.algo, s, args.steps, Path(args.out) / f"seed-{s}", args.config) for s in seeds]
+    if getattr(args, "backend", "local") == "ray":
+        return dict(zip((f"seed-{s}" for s in seeds), train_on_ray(runs, getattr(args, "address", None))))
+    return {f"seed-{s}": train(*run_args) for s, run_args in zip(seeds, runs)}
+
+
+def train_on_ray(runs: list[tuple], address: str | None = None) -> list[dict]:
+    """``train(*run)`` for every run, as Ray tasks (a local Ray instance when ``address`` is None)."""
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("backend 'ray' needs Ray: pip install -e \".[distributed]\"") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    try:
+        tasks = []
+        for run_args in runs:
+            _, settings = load_config(run_args[0], run_args[4])
+            cpus = (settings["n_workers"] or 2) + 1
+            tasks.append(ray.remote(num_cpus=min(cpus, int(ray.cluster_resources().get("CPU", 1))))(train)
+                         .remote(*run_args))
+        return ray.get(tasks)
+    finally:
+        if started_here:
+            ray.shutdown()
 
 
 def add_arguments(parser: argparse.ArgumentParser, algos: tuple[str, ...] = SB3_ALGOS) -> None:
@@ -316,6 +343,9 @@ def add_arguments(parser: argparse.ArgumentParser, algos: tuple[str, ...] = SB3_
     parser.add_argument("--steps", type=int, default=None, help="env steps (default: the config's n_timesteps)")
     parser.add_argument("--out", type=Path, required=True, help="run directory (resumed if it holds checkpoints)")
     parser.add_argument("--config", type=Path, default=None, help="YAML file (default: train/configs/<algo>.yml)")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local",
+                        help="with --seeds: one after the other here (default) or as Ray tasks")
+    parser.add_argument("--address", default=None, help="with --backend ray: a running cluster's address")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,7 +3,7 @@
 handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
   n_envs: 8                 # on 2 worker processes of 4 envs each (the batched vector env)
-  n_timesteps: !!float 1.2e5
+  n_timesteps: !!float 1.0e5
   env_wrapper: train.wrappers.CollapseAfterRelease
   env_kwargs: {observation: features}
   frame_stack: 4
@@ -11,18 +11,18 @@ handover_gym/ShadowHandover-v1:
   learning_starts: 5000
   batch_size: 64
   train_freq: 1             # every vector step (8 transitions) ...
-  gradient_steps: 1         # ... one gradient step
+  gradient_steps: 2         # ... two gradient steps
   target_update_interval: 2000
   gamma: 0.995
   learning_rate: !!float 5e-4
-  # epsilon-greedy releases with p = eps / 2 per step: start at 0.01 per step (see train.py)
-  exploration_initial_eps: 0.02
-  exploration_final_eps: 0.004
+  # epsilon-greedy releases with p = eps / 2 per step: 0.025 per step at the start, 0.005 at the end
+  exploration_initial_eps: 0.05
+  exploration_final_eps: 0.01
   exploration_fraction: 0.5
   policy_kwargs: {net_arch: [64, 64]}
 handover_train:
   release_prior: 0.005       # unused by DQN (its exploration is epsilon's); kept for the schema
-  release_q_offset: 1.0
+  release_q_offset: 0.3     # the greedy policy starts holding, but a few good releases can flip it
   eval_freq: 10000
   eval_episodes: 40
   checkpoint_freq: 10000

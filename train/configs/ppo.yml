@@ -3,7 +3,7 @@
 handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
   n_envs: 8               # on 2 worker processes of 4 envs each (the batched vector env)
-  n_timesteps: !!float 1.2e5
+  n_timesteps: !!float 1.0e5
   env_wrapper: train.wrappers.CollapseAfterRelease
   env_kwargs: {observation: features}
   frame_stack: 4          # 4 windows (40 ms apart): how the load evolves over the last 0.08 s
@@ -13,11 +13,11 @@ handover_gym/ShadowHandover-v1:
   gamma: 0.995            # horizon ~200 steps = 2 s, the pull's patience
   gae_lambda: 0.95
   learning_rate: !!float 3e-4
-  ent_coef: 0.0           # exploration comes from the release prior, not from entropy
+  ent_coef: 0.01          # keeps p(release) from collapsing to 0 before a pull's reward is seen
   policy_kwargs: {net_arch: [64, 64]}
 # read by train/train.py only (rl-zoo3 reads the env id's entry); see its module docstring
 handover_train:
-  release_prior: 0.005
+  release_prior: 0.02     # ~1 release per 50 steps (0.005 never released on v1: its pilot)
   eval_freq: 10000
   eval_episodes: 40
   checkpoint_freq: 10000
