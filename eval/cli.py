@@ -120,6 +120,9 @@ def _compare(args: argparse.Namespace) -> dict:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from baselines import BASELINES
+    from handover_gym.suites import SUITES
+
     parser = argparse.ArgumentParser(prog="handover", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     fig = sub.add_parser("figure", help="reproduce one of the paper's figures")
@@ -133,11 +136,10 @@ def build_parser() -> argparse.ArgumentParser:
     sensor.add_argument("--out", type=Path, required=True, help="output directory")
     sensor.set_defaults(run=_sensor_report)
     ev = sub.add_parser("eval", help="run release policies over a scenario suite")
-    ev.add_argument("--suite", required=True, help="a suite name (paper, validation, test, holdout-objects, "
-                    "noise-stress) or a JSON file of scenarios")
-    ev.add_argument("--policy", required=True, help="comma-separated policy names (never, threshold, "
-                    "load-share, gmm-bayes, gmm-ml; NAME@VALUE sets the threshold; agents ppo, dqn, "
-                    "recurrent-ppo, classifier; AGENT:PATH loads a run's file)")
+    ev.add_argument("--suite", required=True, help=f"a suite name ({', '.join(SUITES)}) or a JSON file of scenarios")
+    ev.add_argument("--policy", required=True, help=f"comma-separated policy names ({', '.join(BASELINES)}; "
+                    "NAME@VALUE sets the parameter; agents ppo, dqn, recurrent-ppo, classifier; AGENT:PATH "
+                    "loads a run's file)")
     ev.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
     ev.add_argument("--workers", type=int, default=None,
                     help="worker processes (default 2; at most the cores available, about 200 MB each), "

@@ -1,7 +1,8 @@
 """The main job's report (``handover paper``): the paper experiment, as Markdown with its figures.
 
-In order: the release experiment of Sec. III-B (GMM–Bayes, its maximum-likelihood variant and the
-rule baselines on the ``paper`` suite, through the evaluation harness), Figs. 3 and 5 (rotation;
+In order: the release experiment of Sec. III-B (GMM–Bayes, its maximum-likelihood variant, the
+rule baselines and the shipped learned agents on the ``paper`` suite, through the evaluation
+harness, the agents tested against GMM–Bayes on the same episodes), Figs. 3 and 5 (rotation;
 rotation then pull), Fig. 1 (position versus effort control), the holding experiment of Sec. III-A
 (each paper object held by the effort controller, fed by the BioTac estimate, through each non-pull
 perturbation type) and the BioTac estimator's errors (Sec. II-B).  Every figure in the report is one
@@ -22,13 +23,39 @@ from eval.sensor_report import write_sensor_report
 PAPER_POLICIES = ("gmm-bayes", "gmm-ml", "gmm-bayes-k4", "threshold", "load-share", "clock", "count", "never")
 
 
+def shipped_agents() -> list[str]:
+    """The learned agents shipped in ``train/agents/`` (played as they are: no training here)."""
+    from train.agents import AGENTS, shipped_path
+
+    return [name for name in AGENTS if shipped_path(name).exists()]
+
+
+def _learned_lines(release: dict, run_dir: Path) -> list[str]:
+    """The shipped agents against GMM–Bayes on the same ``paper`` episodes (exact McNemar on success)."""
+    from eval.compare import mcnemar_exact, read_records
+
+    agents = [name for name in shipped_agents() if name in release]
+    if not agents:
+        return []
+    records = read_records(run_dir)
+    lines = ["### The shipped learned agents on the same episodes", "",
+             "| agent | handovers | false releases | drops | success vs GMM–Bayes (agent only : GMM only, exact McNemar p) |",
+             "| --- | --- | --- | --- | --- |"]
+    for name in agents:
+        st, test = release[name], mcnemar_exact(records, name)["success"]
+        lines.append(f"| {name} | {st['handover_rate']['count']} | {st['false_release_rate']['count']} | "
+                     f"{st['drop_rate']['count']} | {test['policy_only']} : {test['reference_only']}, p = {test['p']:.3g} |")
+    return lines + ["", "On the held-out suites: `handover compare --out DIR`.", ""]
+
+
 def write_paper_report(out_dir: Path, workers: int = 2) -> dict:
     from baselines.gmm_bayes import load_model
     from eval.harness import evaluate, summary_markdown
     from handover_gym.suites import load_suite
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    release = evaluate(load_suite("paper"), list(PAPER_POLICIES), out_dir / "eval-paper", workers=workers)
+    policies = list(PAPER_POLICIES) + shipped_agents()
+    release = evaluate(load_suite("paper"), policies, out_dir / "eval-paper", workers=workers)
     fig3 = write_rotation_forces(out_dir)
     fig5 = write_rotation_then_pull(out_dir)
     fig1 = write_fig1(out_dir)
@@ -51,6 +78,7 @@ def write_paper_report(out_dir: Path, workers: int = 2) -> dict:
         "",
         summary_markdown(release),
         "",
+        *_learned_lines(release, out_dir / "eval-paper"),
         "## Fig. 3: base-frame forces during a clockwise rotation",
         "",
         "![Fig. 3](rotation_forces.png)",

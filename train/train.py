@@ -33,9 +33,11 @@ train.json          the config, the seed, the steps, wall time, training env ste
   set to logit(p) (their action head starts with near-zero weights, so p holds in every state), and
   DQN's epsilon-greedy exploration releases with p = ε/2 per step, so its ``exploration_*_eps`` are
   chosen small and its release Q-value bias starts ``release_q_offset`` below the hold's, so that
-  the greedy policy starts by holding.  The prior is chosen so that an untrained policy still often
-  survives to a pull and then releases during it (with p = 0.005: P(no release in 200 steps) = 0.37,
-  P(release in the following 125 pull steps) = 0.47).
+  the greedy policy starts by holding.  The prior trades survival for trying: with p = 0.005 an
+  untrained policy survives 200 steps with P = 0.37 and releases in the next 125 with P = 0.47 (on
+  v0 that learned; on v1 it never released in 60k steps); the configs' p = 0.02 survives 200 steps
+  with P = 0.018 but tries a release in most pulls that start early, with entropy (PPO) or ε (DQN)
+  keeping it trying.
 * **Model selection on validation only**: every ``eval_freq`` steps the deterministic policy plays
   the first ``eval_episodes`` scenarios of the ``validation`` suite (``train.selection``, which
   refuses any other suite); the best is kept as ``best.zip``.
@@ -44,19 +46,26 @@ train.json          the config, the seed, the steps, wall time, training env ste
   trains the remaining steps.  The RNG streams are not restored, so a resumed run is not bit-for-bit
   the uninterrupted one.
 
-## What the pilots found (v0, seed 0, shipped configs; success on the first 40 validation episodes)
+## What the runs found on v1 (success on the first 40 validation episodes; ``never`` scores 0.275)
 
-On that slice ``never`` scores 0.35 (it holds the 14 episodes without a pull), ``load-share`` 0.55,
-``threshold`` 0.75, ``gmm-bayes`` 0.80.  PPO: 0.35 up to 30k steps (it never released), then 0.55
-at 40k, 0.70 at 80k (14 handovers, 0 false releases, 12 missed), 0.675 at 100k: cautious, it
-learns to release late in the tug of war.  DQN: 0.75 at 20k, a dip to 0.55 at 40k, 0.80 at 80k
-(21 handovers, 3 false releases, 5 missed).  RecurrentPPO: 0.35 at every evaluation up to 60k
-steps (it never released; not shipped; its learner takes half of the wall time).  The supervised classifier (``train.classifier``)
-reaches 0.95 on the same slice (threshold 0.995: 25 handovers, 2 false releases, 0 missed), so the observation holds the information and what the RL agents
-lack is exploration and sample size.  The learning curves are noisy (40 episodes, one seed):
-``best.zip`` keeps the best, and the lead's runs should use 3 seeds.  For contrast, issue 10
-reports PPO without this wrapper, without frame stacking and with p = 0.0025 never releasing after
-60k steps (not re-run here, so which change mattered is not measured).
+Shipped configs, 100k env steps per seed, seeds 0-2, 8 envs on 2 workers of the batched vector env:
+
+* PPO (``release_prior`` 0.02, ``ent_coef`` 0.01): best 0.300 / 0.300 / 0.275.  It stays at
+  ``never``'s 0.275 until 50k-100k steps, then releases in one more pull of the 40.  With the
+  v0 settings (p = 0.005, no entropy) a 60k-step pilot never released at all.
+* DQN (ε 0.05 → 0.01, ``release_q_offset`` 0.3): best 0.300 / 0.300 / 0.450; seed 2 peaked at
+  40k-50k (0.425, 0.450) and fell back to 0.275-0.375; a v0-settings pilot never released in 50k.
+* The supervised classifier (300 rollouts, threshold 0.999 chosen on the same slice): 0.825.
+  The observation holds the information; the RL agents, at 100k steps and one terminal reward, do
+  not find it: the releases that pay (a pull whose grip already carries the object) are a few
+  steps of a few episodes, and everything else a release can do costs as much as a miss.
+* RecurrentPPO was not trained on v1 (the session's compute went to PPO's and DQN's seeds); on v0
+  it never released in 60k steps.
+
+Cost on the shared 2-core machine (another run and the test suite alongside): PPO 340-690 env
+steps/s of training, DQN 200-390, with 86-88 % (PPO) and 82-84 % (DQN) of the non-evaluation wall
+time in rollouts; the validation evaluations (40 episodes every 10k steps, in the training
+process) took 55-80 % of each run's wall time.
 """
 
 from __future__ import annotations
@@ -84,7 +93,7 @@ TRAIN_SECTION = "handover_train"
 # rl-zoo3 keys this script applies itself; every other key of the env's entry goes to the algorithm
 ZOO_KEYS = ("policy", "n_envs", "n_timesteps", "env_wrapper", "env_kwargs", "frame_stack", "policy_kwargs")
 TRAIN_DEFAULTS = {
-    "release_prior": 0.005,  # see the module docstring: survives to the pull, then releases in it
+    "release_prior": 0.005,  # the module docstring's trade-off; the PPO config sets 0.02
     "release_q_offset": 1.0,  # DQN: one reward unit, the gap between a good and a bad outcome
     "eval_freq": 10_000,  # env steps between validation evaluations (~25 episodes of training)
     "eval_episodes": 40,  # validation scenarios per evaluation (~15 s on one core)
