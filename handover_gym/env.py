@@ -173,7 +173,8 @@ class ShadowHandoverEnv(gym.Env):
       it (``drop_cause`` ``released_early``; ``grasp_failed`` without a release); the unintended
       grasp event; the person's load share at the release in the outcome; a drop is a fall with
       nobody holding the object; the episode extends so that a pull runs its patience; scenario
-      timing drawn so that no clock or event count tells a pull (``scenarios.SamplerRanges``).
+      timing drawn so that no clock or event count tells a pull (``scenarios.SamplerRanges``);
+      ``info["receiver_can_carry"]``; the passive env checker off in the registration.
     * v0: first release.
     """
 
