@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eval.bench_scale import run_scale_bench
+from eval.bench_scale import run_scale_bench, vector_steps_per_s
 from handover_gym.observations import DEVIATION_E, FEATURES_DIM, LOAD_CHANGE
 from handover_gym.scenarios import PerturbationEvent
 from handover_gym.session import GraspSession
@@ -134,7 +134,6 @@ def write_bench(out_dir: Path) -> dict:
 # ---- the Gymnasium environment ----------------------------------------------------------------
 
 ENV_STEPS = 2000
-VEC_STEPS = 1000
 
 
 def _env_rollout(env, steps: int, seed: int) -> tuple[float, int]:
@@ -191,12 +190,12 @@ def run_env_bench(seed: int = 0) -> dict:
     def async_rate(n: int) -> float:
         envs = gym.make_vec("handover_gym/ShadowHandover-v1", num_envs=n, vectorization_mode="async",
                             object={"shape": "cube"})
-        return _vec_rate(envs, n)
+        return vector_steps_per_s(envs)
 
     def inprocess_rate() -> float:
         envs = gym.make_vec("handover_gym/ShadowHandover-v1", num_envs=1, vectorization_mode="sync",
                             object={"shape": "cube"})
-        return _vec_rate(envs, 1)
+        return vector_steps_per_s(envs)
 
     one_worker = async_rate(1)
     return {
@@ -208,16 +207,3 @@ def run_env_bench(seed: int = 0) -> dict:
         "vec2_speedup": async_rate(2) / one_worker,
         "vec1_over_inprocess": one_worker / inprocess_rate(),
     }
-
-
-def _vec_rate(envs, n: int, seed: int = 0) -> float:
-    envs.reset(seed=seed)
-    actions = np.zeros(n, dtype=np.int64)
-    for _ in range(50):  # warm the workers' grasp banks
-        envs.step(actions)
-    start = time.perf_counter()
-    for _ in range(VEC_STEPS):
-        envs.step(actions)
-    rate = n * VEC_STEPS / (time.perf_counter() - start)
-    envs.close()
-    return rate

@@ -49,8 +49,9 @@ def _inprocess_rate(seed: int = 0) -> float:
     return rate
 
 
-def _vector_rate(envs, seed: int = 0) -> float:
-    """Env steps per second of a Gymnasium vector env (``num_envs`` envs per ``step``)."""
+def vector_steps_per_s(envs, seed: int = 0) -> float:
+    """Env steps per second of a Gymnasium vector env (``num_envs`` envs per ``step``) over ``STEPS``
+    hold-only steps after ``WARMUP_STEPS`` that warm the workers' grasp banks; closes ``envs``."""
     n = envs.num_envs
     envs.reset(seed=seed)
     actions = np.zeros(n, dtype=np.int64)
@@ -80,10 +81,10 @@ def run_scale_bench() -> dict:
     import gymnasium as gym
 
     inprocess = _inprocess_rate()
-    async2 = _vector_rate(gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT))
+    async2 = vector_steps_per_s(gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT))
     fn = make_env_fn(ENV_ID, object=OBJECT)
-    batched2 = _vector_rate(BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2))
-    batched1 = _vector_rate(BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1))
+    batched2 = vector_steps_per_s(BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2))
+    batched1 = vector_steps_per_s(BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1))
     figures = {
         "inprocess_steps_per_s": inprocess,
         "async2_over_inprocess": async2 / inprocess,
