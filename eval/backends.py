@@ -60,25 +60,17 @@ def run_ray(tasks: Sequence[tuple], record: Callable[[dict], None], runner_facto
     next free actor, records passed to ``record`` as they finish."""
     if not tasks:
         return
-    try:
-        import ray
+    from train.cluster import ray_session
+
+    with ray_session(address, num_cpus=workers) as ray:
         from ray.util import ActorPool
-    except ImportError:
-        raise ValueError("backend 'ray' needs Ray: pip install -e \".[distributed]\"") from None
-    started_here = not ray.is_initialized()
-    if started_here:
-        ray.init(address=address, num_cpus=workers if address is None else None, include_dashboard=False,
-                 log_to_driver=False, configure_logging=False)
-    try:
+
         if workers is None:
             workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
         actor_class = ray.remote(num_cpus=1)(_RayRunner)
         actors = [actor_class.remote(runner_factory, args) for _ in range(min(workers, len(tasks)))]
         for episode in ActorPool(actors).map_unordered(lambda actor, task: actor.run.remote(task), tasks):
             record(episode)
-    finally:
-        if started_here:
-            ray.shutdown()
 
 
 class _RayRunner:

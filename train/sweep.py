@@ -71,8 +71,9 @@ def trial_config(algo: str, values: dict, path: Path, base: Path | None = None) 
 
 def sweep(algo: str, space_path: Path, samples: int, steps: int, out: Path | str, seed: int = 0,
           address: str | None = None, base: Path | None = None) -> dict:
-    import ray
     from ray import tune
+
+    from train.cluster import ray_session, training_cpus
 
     out = Path(out).resolve()
     space = read_space(space_path, algo, base)
@@ -80,7 +81,6 @@ def sweep(algo: str, space_path: Path, samples: int, steps: int, out: Path | str
               "choice": tune.choice}
     param_space = {key: sample[d](v) for key, (d, v) in space.items()}
     _, settings = load_config(algo, base)
-    cpus = (settings["n_workers"] or 2) + 1
 
     def trainable(values: dict) -> dict:
         trial = out / "trials" / "-".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
@@ -88,11 +88,8 @@ def sweep(algo: str, space_path: Path, samples: int, steps: int, out: Path | str
         info = train(algo, seed, steps, trial, trial_config(algo, values, trial / "config.yml", base))
         return {SCORE: info[SCORE], "run": str(trial)}
 
-    started_here = not ray.is_initialized()
-    if started_here:
-        ray.init(address=address, include_dashboard=False, log_to_driver=False, configure_logging=False)
-    try:
-        cpus = min(cpus, int(ray.cluster_resources().get("CPU", 1)))
+    with ray_session(address) as ray:
+        cpus = training_cpus(ray, settings["n_workers"])
         tuner = tune.Tuner(tune.with_resources(trainable, {"cpu": cpus}), param_space=param_space,
                            tune_config=tune.TuneConfig(num_samples=samples, metric=SCORE, mode="max"),
                            run_config=tune.RunConfig(storage_path=str(out / "tune"), name=algo, verbose=0))
@@ -100,9 +97,6 @@ def sweep(algo: str, space_path: Path, samples: int, steps: int, out: Path | str
         best = results.get_best_result()
         trials = [{"values": r.config, SCORE: r.metrics.get(SCORE), "run": r.metrics.get("run")}
                   for r in results if r.metrics]
-    finally:
-        if started_here:
-            ray.shutdown()
     trial_config(algo, best.config, out / "best.yml", base)
     summary = {"algo": algo, "samples": samples, "steps": steps, "best": {"values": best.config,
                SCORE: best.metrics[SCORE], "config": str(out / "best.yml")}, "trials": trials}

@@ -325,24 +325,14 @@ def run(args: argparse.Namespace) -> dict:
 
 def train_on_ray(runs: list[tuple], address: str | None = None) -> list[dict]:
     """``train(*run)`` for every run, as Ray tasks (a local Ray instance when ``address`` is None)."""
-    try:
-        import ray
-    except ImportError:
-        raise ValueError("backend 'ray' needs Ray: pip install -e \".[distributed]\"") from None
-    started_here = not ray.is_initialized()
-    if started_here:
-        ray.init(address=address, include_dashboard=False, log_to_driver=False, configure_logging=False)
-    try:
+    from train.cluster import ray_session, training_cpus
+
+    with ray_session(address) as ray:
         tasks = []
-        for run_args in runs:
+        for run_args in runs:  # (algo, seed, steps, out, config), as train() takes them
             _, settings = load_config(run_args[0], run_args[4])
-            cpus = (settings["n_workers"] or 2) + 1
-            tasks.append(ray.remote(num_cpus=min(cpus, int(ray.cluster_resources().get("CPU", 1))))(train)
-                         .remote(*run_args))
+            tasks.append(ray.remote(num_cpus=training_cpus(ray, settings["n_workers"]))(train).remote(*run_args))
         return ray.get(tasks)
-    finally:
-        if started_here:
-            ray.shutdown()
 
 
 def add_arguments(parser: argparse.ArgumentParser, algos: tuple[str, ...] = SB3_ALGOS) -> None:
