@@ -251,14 +251,21 @@ def test_sweep_space_names_a_bad_key_or_distribution(tmp_path):
 
 
 def test_ray_tune_sweep_keeps_the_trial_best_on_validation(tmp_path):
-    """Two trials of a tiny PPO on a local Ray instance: the sweep's best is the trial whose run
-    scored highest on validation, and its config is written out."""
+    """Two trials of a tiny DQN on a local Ray instance whose greedy policies differ by
+    construction (the release Q-value started 100 below or above hold's: holds, or releases at
+    the first sample): the sweep's best is the trial that scored higher on the validation slice
+    (its 5th episode has no pull, so holding scores and releasing at once does not)."""
     pytest.importorskip("ray.tune")
     from train.sweep import SCORE, sweep
 
-    (tmp_path / "space.yml").write_text("release_prior: {choice: [0.001, 0.3]}\n")
-    result = sweep("ppo", tmp_path / "space.yml", 2, 256, tmp_path / "sweep", base=tiny_config("ppo", tmp_path))
-    scores = [trial[SCORE] for trial in result["trials"]]
-    assert len(scores) == 2 and result["best"][SCORE] == max(scores)
+    (tmp_path / "space.yml").write_text("release_q_offset: {grid: [-100.0, 100.0]}\n")  # each value once
+    config = tiny_config("dqn", tmp_path)
+    data = yaml.safe_load(config.read_text())
+    data["handover_train"]["eval_episodes"] = 5
+    config.write_text(yaml.safe_dump(data))
+    result = sweep("dqn", tmp_path / "space.yml", 1, 256, tmp_path / "sweep", base=config)
+    scores = {trial["values"]["release_q_offset"]: trial[SCORE] for trial in result["trials"]}
+    assert len(scores) == 2 and scores[100.0] > scores[-100.0]  # the trials do differ
+    assert result["best"]["values"]["release_q_offset"] == 100.0 and result["best"][SCORE] == scores[100.0]
     best = yaml.safe_load((tmp_path / "sweep" / "best.yml").read_text())
-    assert best["handover_train"]["release_prior"] == result["best"]["values"]["release_prior"]
+    assert best["handover_train"]["release_q_offset"] == 100.0

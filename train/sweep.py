@@ -8,6 +8,7 @@ The space file maps keys of the algorithm's config — of its env entry (``learn
     learning_rate: {loguniform: [1.0e-4, 1.0e-3]}
     release_prior: {uniform: [0.005, 0.05]}
     n_epochs: {choice: [5, 10]}
+    gamma: {grid: [0.99, 0.995]}        # every value, in every one of the --samples repeats
 
 Each trial writes the base config with its values into its own directory and trains there
 (``train.train``); its score is the run's best validation success (``train.selection``, which reads
@@ -33,7 +34,7 @@ if __package__ in (None, ""):  # run as a script: python train/sweep.py
 from train import ENV_ID
 from train.train import CONFIG_DIR, CONFIG_FILES, TRAIN_SECTION, load_config, train
 
-DISTRIBUTIONS = ("loguniform", "uniform", "choice")
+DISTRIBUTIONS = ("loguniform", "uniform", "choice", "grid")
 SCORE = "best_success_rate"  # validation success of the run's best checkpoint
 
 
@@ -52,8 +53,9 @@ def read_space(path: Path, algo: str, base: Path | None = None) -> dict:
         if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in DISTRIBUTIONS:
             raise ValueError(f"{path}: {key} must be one of {{{', '.join(d + ': [...]' for d in DISTRIBUTIONS)}}}, got {spec!r}")
         distribution, values = next(iter(spec.items()))
-        if not isinstance(values, list) or (distribution != "choice" and len(values) != 2) or not values:
-            raise ValueError(f"{path}: {key}.{distribution} needs [lo, hi] (choice: a non-empty list), got {values!r}")
+        ranged = distribution in ("loguniform", "uniform")
+        if not isinstance(values, list) or (ranged and len(values) != 2) or not values:
+            raise ValueError(f"{path}: {key}.{distribution} needs [lo, hi] (choice, grid: a non-empty list), got {values!r}")
         space[key] = (distribution, values)
     return space
 
@@ -78,7 +80,7 @@ def sweep(algo: str, space_path: Path, samples: int, steps: int, out: Path | str
     out = Path(out).resolve()
     space = read_space(space_path, algo, base)
     sample = {"loguniform": lambda v: tune.loguniform(*v), "uniform": lambda v: tune.uniform(*v),
-              "choice": tune.choice}
+              "choice": tune.choice, "grid": tune.grid_search}
     param_space = {key: sample[d](v) for key, (d, v) in space.items()}
     _, settings = load_config(algo, base)
 
@@ -108,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--algo", required=True, choices=tuple(CONFIG_FILES))
     parser.add_argument("--space", type=Path, required=True, help="YAML of config keys to distributions")
-    parser.add_argument("--samples", type=int, default=8, help="trials (default 8)")
+    parser.add_argument("--samples", type=int, default=8, help="draws of the space, each running every grid value once (default 8)")
     parser.add_argument("--steps", type=int, required=True, help="env steps per trial")
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--seed", type=int, default=0)
