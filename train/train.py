@@ -15,6 +15,8 @@ checkpoints/        ``model_<steps>_steps.zip`` every ``checkpoint_freq`` steps 
 evaluations.jsonl   one line per validation evaluation (``train.selection``): steps, success rate,
                     statuses, wall time; the learning curve and the resume's eval history
 best.zip            the checkpoint of the best validation success so far (model selection)
+sb3-logs/           SB3's logger as CSV (losses, exploration rate, episode returns): from-<steps>/
+                    progress.csv, one folder per training session (a resumed run starts another)
 final.zip           the model at the end of training
 train.json          the config, the seed, the steps, wall time, training env steps/s (learner
                     included, evaluations not), the share of that time spent collecting rollouts
@@ -99,9 +101,12 @@ TRAIN_DEFAULTS = {
     "eval_episodes": 40,  # validation scenarios per evaluation (~15 s on one core)
     "checkpoint_freq": 10_000,
     "n_workers": None,  # processes of the batched vector env (None: one per core, at most n_envs)
+    "exploration": "epsilon",  # DQN: SB3's epsilon-greedy, or "release-time" (train.exploration)
+    "release_time_max_step": 800,  # DQN with release-time exploration: T ~ U[0, this) steps
 }
-LOG_FILE, BEST_FILE, FINAL_FILE, INFO_FILE, CHECKPOINTS = (
-    "evaluations.jsonl", "best.zip", "final.zip", "train.json", "checkpoints")
+EXPLORATIONS = ("epsilon", "release-time")
+LOG_FILE, BEST_FILE, FINAL_FILE, INFO_FILE, CHECKPOINTS, LOGS = (
+    "evaluations.jsonl", "best.zip", "final.zip", "train.json", "checkpoints", "sb3-logs")
 
 
 def load_config(algo: str, path: Path | None = None) -> tuple[dict, dict]:
@@ -116,6 +121,10 @@ def load_config(algo: str, path: Path | None = None) -> tuple[dict, dict]:
     if unknown:
         raise ValueError(f"{TRAIN_SECTION}: unknown key(s) {unknown}; allowed keys are {list(TRAIN_DEFAULTS)}")
     settings.update(data.get(TRAIN_SECTION, {}))
+    if settings["exploration"] not in EXPLORATIONS:
+        raise ValueError(f"{TRAIN_SECTION}.exploration must be one of {EXPLORATIONS}, got {settings['exploration']!r}")
+    if settings["exploration"] != "epsilon" and algo != "dqn":
+        raise ValueError(f"{TRAIN_SECTION}.exploration {settings['exploration']!r} is for dqn only, got algo {algo!r}")
     return dict(data[ENV_ID]), settings
 
 
@@ -159,9 +168,20 @@ def set_release_prior(model, algo: str, settings: dict) -> None:
             head.bias[0], head.bias[1] = 0.0, float(np.log(p / (1.0 - p)))
 
 
+def model_class(algo: str, settings: dict):
+    """The algorithm's SB3 class; DQN with ``exploration: release-time`` is ``ReleaseTimeDQN``."""
+    if settings["exploration"] == "release-time":
+        from train.exploration import ReleaseTimeDQN
+
+        return ReleaseTimeDQN
+    return algo_class(algo)
+
+
 def build_model(algo: str, hyperparams: dict, settings: dict, env, seed: int):
     kwargs = {k: v for k, v in hyperparams.items() if k not in ZOO_KEYS}
-    model = algo_class(algo)(hyperparams.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", verbose=0,
+    if settings["exploration"] == "release-time":
+        kwargs["release_time_max_step"] = settings["release_time_max_step"]
+    model = model_class(algo, settings)(hyperparams.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", verbose=0,
                              policy_kwargs=hyperparams.get("policy_kwargs"), **kwargs)
     set_release_prior(model, algo, settings)
     return model
@@ -260,6 +280,7 @@ def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict):
 def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path | None = None) -> dict:
     """Train (or resume) one run; returns what ``train.json`` holds."""
     import torch
+    from stable_baselines3.common.logger import configure as configure_logger
 
     torch.set_num_threads(1)  # 2 cores: one for the env workers' physics, one for the learner
     out = Path(out)
@@ -273,11 +294,13 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
     if checkpoint is None:
         model = build_model(algo, hyperparams, settings, env, seed)
     else:
-        model = algo_class(algo).load(checkpoint, env=env, device="cpu")
+        model = model_class(algo, settings).load(checkpoint, env=env, device="cpu")
         if algo == "dqn" and _buffer_path(checkpoint).exists():
             model.load_replay_buffer(_buffer_path(checkpoint))
     validation, timer, saver = _callbacks(algo, settings, out, hyperparams.get("env_kwargs") or {})
     started_steps, started = model.num_timesteps, time.perf_counter()
+    # SB3's own figures (losses, exploration rate, episode returns) in the run, one file per session
+    model.set_logger(configure_logger(str(out / LOGS / f"from-{started_steps}"), ["csv"]))
     if steps > model.num_timesteps:
         model.learn(total_timesteps=steps - model.num_timesteps, callback=[validation, timer, saver],
                     reset_num_timesteps=checkpoint is None)

@@ -4,7 +4,7 @@
 handover_gym/ShadowHandover-v1:
   policy: MlpLstmPolicy
   n_envs: 8               # on 2 worker processes of 4 envs each (the batched vector env)
-  n_timesteps: !!float 8e4
+  n_timesteps: !!float 1.0e5
   env_wrapper: train.wrappers.CollapseAfterRelease
   env_kwargs: {observation: features}
   n_steps: 256            # x 8 envs = 2048 steps per update
@@ -13,10 +13,11 @@ handover_gym/ShadowHandover-v1:
   gamma: 0.995
   gae_lambda: 0.95
   learning_rate: !!float 3e-4
-  ent_coef: 0.0
+  ent_coef: 0.01          # as PPO's: keeps p(release) from collapsing before a pull's reward is seen
   policy_kwargs: {net_arch: [64], lstm_hidden_size: 32}
+# read by train/train.py only (rl-zoo3 reads the env id's entry); see its module docstring
 handover_train:
-  release_prior: 0.005
+  release_prior: 0.02     # as PPO's (0.005 never released in 60k steps on v0)
   eval_freq: 10000
   eval_episodes: 40
   checkpoint_freq: 10000
