@@ -13,9 +13,17 @@ training distribution, with the answer given, it shows how well the observation 
   weight (``Person.can_carry``), so a release now hands over instead of dropping.
 * **Model**: inputs standardised by the training data's mean and std; 2 hidden layers of 64 (ReLU);
   binary cross-entropy weighted by the class ratio; Adam.
-* **Threshold**: the release fires when the predicted probability crosses ``threshold``, chosen
-  among ``THRESHOLDS`` by success rate on the first ``validation_episodes`` of the validation suite
-  (``train.selection``, which refuses any other suite).
+* **Rule**: the release fires when the predicted probability has exceeded ``threshold`` at
+  ``confirm`` consecutive samples (``confirm`` = 1: at the first crossing; more trades latency,
+  10 ms a sample, for fewer releases on a transient).  The pair is chosen among ``THRESHOLDS`` x
+  ``CONFIRMS`` by success rate on the first ``validation_episodes`` of the validation suite
+  (``train.selection``, which refuses any other suite), ties going to fewer false releases.
+* **Selection by replay** (``select_rule``): until it releases, the policy holds, so each
+  validation episode's observations up to any release are those of its never-release rollout (the
+  env is deterministic per seed).  One such rollout per episode gives the probability at every
+  sample, hence each rule's release step; each distinct (episode, release step) is then played once
+  with the release at that step.  This is what ``evaluate_on_validation`` of every rule would
+  give (tested), at a fraction of the cost.
 * **Files**: ``classifier.pt`` (a torch state dict, loaded with ``weights_only=True``) and
   ``classifier.json`` (sizes, standardisation, threshold, the validation figures) beside it.
 """
@@ -30,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
-from train.selection import evaluate_on_validation
+from train.selection import SELECTION_SEED, SUCCESS_STATUSES, play, validation_scenarios
 
 FRAMES = 4  # as the PPO and DQN configs' frame_stack: the same information
 HIDDEN = 64
@@ -39,6 +47,7 @@ DATA_SEED = 500_000  # far from the other seeds of the project
 # much as a missed pull while the release may come any of ~125 pull samples: the best thresholds
 # sit high (a v0 pilot's best was its highest candidate, 0.98; on v1, 0.999), so the grid reaches 0.9999
 THRESHOLDS = (0.5, 0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.999, 0.9995, 0.9999)
+CONFIRMS = (1, 2, 3, 5, 8, 12)  # consecutive samples above the threshold: 0-110 ms of added latency
 EPOCHS, BATCH, LEARNING_RATE = 20, 512, 1e-3
 
 
@@ -108,16 +117,19 @@ def fit(inputs: np.ndarray, labels: np.ndarray, seed: int = 0):
 
 
 class ClassifierPolicy:
-    """Release when the classifier's probability of "release is right" exceeds ``threshold``."""
+    """Release when the classifier's probability of "release is right" has exceeded ``threshold``
+    at ``confirm`` consecutive samples."""
 
     name = "classifier"
 
-    def __init__(self, net, mean: np.ndarray, std: np.ndarray, frames: int, threshold: float):
+    def __init__(self, net, mean: np.ndarray, std: np.ndarray, frames: int, threshold: float, confirm: int = 1):
         self.net, self.mean, self.std, self.frames, self.threshold = net, mean, std, frames, threshold
+        self.confirm = confirm
         self.reset()
 
     def reset(self) -> None:
         self.stack = FrameStack(self.frames, self.mean.shape[0] // self.frames)
+        self.samples_above = 0  # consecutive samples above the threshold, up to this one
 
     def probability(self, observation: np.ndarray) -> float:
         import torch
@@ -127,7 +139,8 @@ class ClassifierPolicy:
             return float(torch.sigmoid(self.net(torch.as_tensor(x[None], dtype=torch.float32)))[0, 0])
 
     def act(self, observation: np.ndarray) -> int:
-        return int(self.probability(observation) > self.threshold)
+        self.samples_above = self.samples_above + 1 if self.probability(observation) > self.threshold else 0
+        return int(self.samples_above >= self.confirm)
 
     def save(self, path: Path, extra: dict) -> None:
         import torch
@@ -135,7 +148,7 @@ class ClassifierPolicy:
         path.parent.mkdir(parents=True, exist_ok=True)
         torch.save(self.net.state_dict(), path)
         meta = {"inputs": int(self.mean.shape[0]), "hidden": HIDDEN, "frames": self.frames,
-                "threshold": self.threshold, "mean": self.mean.tolist(), "std": self.std.tolist(), **extra}
+                "threshold": self.threshold, "confirm": self.confirm, "mean": self.mean.tolist(), "std": self.std.tolist(), **extra}
         path.with_suffix(".json").write_text(json.dumps(meta, indent=1) + "\n")
 
     @classmethod
@@ -150,11 +163,84 @@ class ClassifierPolicy:
         net.load_state_dict(torch.load(path, weights_only=True))
         net.eval()
         return cls(net, np.asarray(meta["mean"], np.float32), np.asarray(meta["std"], np.float32),
-                   meta["frames"], float(meta["threshold"]))
+                   meta["frames"], float(meta["threshold"]), int(meta.get("confirm", 1)))
 
 
-def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: int = 40, seed: int = 0) -> dict:
-    """Collect, fit, choose the threshold on validation, save ``out/classifier.pt`` (+ ``.json``)."""
+def first_release(probabilities: np.ndarray, threshold: float, confirm: int) -> int | None:
+    """The first sample at which ``probabilities`` has exceeded ``threshold`` ``confirm`` samples
+    in a row (``ClassifierPolicy.act``'s rule), or None."""
+    run = 0
+    for step, above in enumerate(probabilities > threshold):
+        run = run + 1 if above else 0
+        if run >= confirm:
+            return step
+    return None
+
+
+class ReleaseAtStep:
+    """Hold, and release at call ``step`` (None: never)."""
+
+    def __init__(self, step: int | None):
+        self.step = step
+
+    def reset(self) -> None:
+        self.calls = 0
+
+    def act(self, observation: np.ndarray) -> int:
+        self.calls += 1
+        return int(self.step is not None and self.calls > self.step)
+
+
+def _probability_trace(env: ShadowHandoverEnv, policy: ClassifierPolicy, scenario, seed: int) -> np.ndarray:
+    """The policy's probability at every sample of the scenario's never-release rollout."""
+    trace = []
+
+    def hold(observation: np.ndarray) -> int:
+        trace.append(policy.probability(observation))
+        return 0
+
+    play(env, policy.reset, hold, scenario, seed)
+    return np.asarray(trace)
+
+
+def select_rule(policy: ClassifierPolicy, episodes: int, thresholds=THRESHOLDS, confirms=CONFIRMS) -> dict:
+    """``{(threshold, confirm): {"success_rate", "false_release_rate", "statuses"}}`` on the first
+    ``episodes`` validation scenarios, by replay (module docstring)."""
+    scenarios = validation_scenarios(episodes=episodes)
+    env = ShadowHandoverEnv()
+    probabilities = [_probability_trace(env, policy, s, SELECTION_SEED + i) for i, s in enumerate(scenarios)]
+    statuses: dict[tuple[int, int | None], str] = {}
+    scores = {}
+    for rule in ((t, c) for t in thresholds for c in confirms):
+        counts: dict[str, int] = {}
+        for i, scenario in enumerate(scenarios):
+            step = first_release(probabilities[i], *rule)
+            if (i, step) not in statuses:
+                schedule = ReleaseAtStep(step)
+                statuses[i, step] = play(env, schedule.reset, schedule.act, scenario, SELECTION_SEED + i)
+            counts[statuses[i, step]] = counts.get(statuses[i, step], 0) + 1
+        n = len(scenarios)
+        scores[rule] = {"success_rate": sum(counts.get(s, 0) for s in SUCCESS_STATUSES) / n,
+                        "false_release_rate": counts.get("false_release", 0) / n, "statuses": counts}
+    env.close()
+    return scores
+
+
+def best_rule(scores: dict) -> tuple[float, int]:
+    """The highest success rate; ties to fewer false releases, then to the first in the grid."""
+    return max(scores, key=lambda rule: (scores[rule]["success_rate"], -scores[rule]["false_release_rate"]))
+
+
+def choose_rule(policy: ClassifierPolicy, validation_episodes: int) -> dict:
+    """Set the policy's (threshold, confirm) to the best on validation; returns the JSON's extra."""
+    scores = select_rule(policy, validation_episodes)
+    policy.threshold, policy.confirm = best_rule(scores)
+    return {"validation_episodes": validation_episodes,
+            "validation": {f"{t}x{c}": score for (t, c), score in scores.items()}}
+
+
+def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: int = 100, seed: int = 0) -> dict:
+    """Collect, fit, choose the rule on validation, save ``out/classifier.pt`` (+ ``.json``)."""
     import torch
 
     torch.set_num_threads(1)
@@ -162,26 +248,41 @@ def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: 
     inputs, labels = collect(episodes)
     net, mean, std = fit(inputs, labels, seed)
     policy = ClassifierPolicy(net, mean, std, FRAMES, THRESHOLDS[0])
-    scores = {}
-    for threshold in THRESHOLDS:
-        policy.threshold = threshold
-        scores[threshold] = evaluate_on_validation(policy.reset, policy.act, validation_episodes)
-    policy.threshold = max(THRESHOLDS, key=lambda t: scores[t]["success_rate"])  # first of equals
     extra = {"samples": int(len(labels)), "positive_fraction": float(labels.mean()), "episodes": episodes,
-             "seed": seed, "validation": {str(t): s for t, s in scores.items()},
-             "wall_s": time.perf_counter() - started}
+             "seed": seed, **choose_rule(policy, validation_episodes), "wall_s": time.perf_counter() - started}
     policy.save(Path(out) / "classifier.pt", extra)
-    return {"threshold": policy.threshold, **extra}
+    return {"threshold": policy.threshold, "confirm": policy.confirm, **extra}
+
+
+def reselect(trained: Path | str, out: Path | str, validation_episodes: int = 100) -> dict:
+    """A trained classifier's rule chosen anew on validation (its network and data figures kept),
+    saved in ``out``."""
+    import torch
+
+    torch.set_num_threads(1)
+    started = time.perf_counter()
+    policy = ClassifierPolicy.load(trained)
+    meta = json.loads(Path(trained).with_suffix(".json").read_text())
+    kept = {k: meta[k] for k in ("samples", "positive_fraction", "episodes", "seed") if k in meta}
+    extra = {**kept, **choose_rule(policy, validation_episodes), "reselect_wall_s": time.perf_counter() - started}
+    policy.save(Path(out) / "classifier.pt", extra)
+    return {"threshold": policy.threshold, "confirm": policy.confirm, **extra}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="train the supervised reference classifier")
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--episodes", type=int, default=300)
-    parser.add_argument("--validation-episodes", type=int, default=40)
+    parser.add_argument("--validation-episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--reselect", type=Path, default=None,
+                        help="a trained classifier.pt: keep its network, choose its rule anew on validation")
     args = parser.parse_args(argv)
-    print(json.dumps(train_classifier(args.out, args.episodes, args.validation_episodes, args.seed), indent=2))
+    if args.reselect:
+        result = reselect(args.reselect, args.out, args.validation_episodes)
+    else:
+        result = train_classifier(args.out, args.episodes, args.validation_episodes, args.seed)
+    print(json.dumps(result, indent=2))
     return 0
 
 
