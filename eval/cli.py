@@ -187,7 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
     cmp.add_argument("--policy", default=None, help="comma-separated policies (default: shipped agents + baselines)")
     cmp.add_argument("--suites", default=None, help="comma-separated suites (default: all held-out suites)")
-    cmp.add_argument("--episodes", type=int, default=None, help="play only the first N episodes of each suite")
+    cmp.add_argument("--episodes", default=None,
+                     help="N: the first N episodes of each suite; N,SUITE=M: M of SUITE, N of the others")
     cmp.add_argument("--runs", default=None, help="comma-separated training run dirs: learning curves, seed IQM")
     cmp.add_argument("--no-sweep", action="store_true", help="skip the threshold sweeps of the trade-off figure")
     cmp.add_argument("--workers", type=int, default=2)

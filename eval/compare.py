@@ -46,6 +46,8 @@ SWEEP_SUITE = "test"
 SWEEPS = {"threshold": (0.4, 0.6, 0.8, 1.0, 1.3), "load-share": (0.3, 0.45, 0.6, 0.75),
           "gmm-bayes": (0.5, 0.8, 0.9, 0.97, 0.995)}
 SEED_SUITE = "test"
+POINT_MARKERS = "osD^vP*X<>"
+ALL_SUITES = "*"  # the key of an episodes cap that applies to every suite not named
 
 
 def default_policies() -> list[str]:
@@ -99,9 +101,38 @@ def drop_causes(records: list[dict], name: str) -> dict[str, int]:
                         if r["policy"] == name and r["status"] == "drop"))
 
 
-def _suite(name: str, episodes: int | None) -> list[Scenario]:
+def parse_episodes(text: str | None) -> dict[str, int]:
+    """``--episodes``: ``N`` (the first N episodes of every suite) or ``N,SUITE=M,...`` (M for the
+    suites named, N for the others); either part may be left out.  ``{}`` (None): whole suites."""
+    caps: dict[str, int] = {}
+    for part in (text or "").split(","):
+        if not part.strip():
+            continue
+        name, sep, value = part.strip().rpartition("=")
+        if sep and name not in SUITES:
+            raise ValueError(f"episodes: suite must be one of {list(SUITES)}, got {name!r}")
+        try:
+            count = int(value)
+        except ValueError:
+            count = 0
+        if count < 1:
+            raise ValueError(f"episodes: {part.strip()!r} must give a positive integer count")
+        caps[name if sep else ALL_SUITES] = count
+    return caps
+
+
+def _cap_text(caps: dict[str, int]) -> str:
+    if not caps:
+        return ""
+    parts = [f"first {n} episodes of {'each other suite' if name == ALL_SUITES else name}"
+             for name, n in sorted(caps.items(), key=lambda kv: kv[0] == ALL_SUITES)]
+    return ", " + ", ".join(parts)
+
+
+def _suite(name: str, caps: dict[str, int]) -> list[Scenario]:
     scenarios = load_suite(name)
-    return scenarios if episodes is None else scenarios[:episodes]
+    cap = caps.get(name, caps.get(ALL_SUITES))
+    return scenarios if cap is None else scenarios[:cap]
 
 
 def _cell(rate: dict) -> str:
@@ -143,8 +174,10 @@ def plot_tradeoff(points: dict[str, dict], curves: dict[str, list[tuple[float, f
         ax.plot(xs, ys, marker=".", color=f"C{k}", label=f"{base} sweep")
         for x, y, label in curve:
             ax.annotate(label, (x, y), fontsize=7, color=f"C{k}")
+    palette = plt.get_cmap("tab20")  # the points' colours: none repeats a curve's or another point's
     for j, (name, (x, y)) in enumerate(points.items()):
-        ax.plot([x], [y], marker="o", linestyle="none", color=f"C{len(curves) + j}", label=name)
+        ax.plot([x], [y], marker=POINT_MARKERS[j % len(POINT_MARKERS)], linestyle="none",
+                color=palette((2 * len(curves) + j) % palette.N), label=name)
     ax.set_xlabel("missed handover (% of pulls)")
     ax.set_ylabel("false release (% of episodes)")
     ax.legend(fontsize=7)
@@ -157,7 +190,7 @@ def _miss_fr(entry: dict) -> tuple[float, float]:
     return 100 * (entry["missed_handover_rate"]["rate"] or 0.0), 100 * entry["false_release_rate"]["rate"]
 
 
-def tradeoff(out: Path, policies: list[str], summaries: dict, episodes: int | None, workers: int) -> dict:
+def tradeoff(out: Path, policies: list[str], summaries: dict, episodes: dict[str, int], workers: int) -> dict:
     """The sweep policies on ``SWEEP_SUITE`` and the figure; returns the plotted points."""
     sweep_names = [f"{base}@{v}" for base, values in SWEEPS.items() if base in BASELINES for v in values]
     summary = evaluate(_suite(SWEEP_SUITE, episodes), sweep_names, out / f"sweep-{SWEEP_SUITE}", workers=workers)
@@ -170,7 +203,7 @@ def tradeoff(out: Path, policies: list[str], summaries: dict, episodes: int | No
     return {"curves": curves, "points": points}
 
 
-def seed_figures(out: Path, run_dirs: list[Path], episodes: int | None, workers: int) -> dict:
+def seed_figures(out: Path, run_dirs: list[Path], episodes: dict[str, int], workers: int) -> dict:
     """Learning curves of every run, and each seed's ``best.zip`` on ``SEED_SUITE`` with rliable's IQM."""
     from train.curves import iqm_intervals, plot_learning_curves, run_algo, seed_runs
 
@@ -189,10 +222,12 @@ def seed_figures(out: Path, run_dirs: list[Path], episodes: int | None, workers:
 
 
 def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[str, ...] = COMPARE_SUITES,
-            episodes: int | None = None, workers: int = 2, sweep: bool = True,
+            episodes: int | str | None = None, workers: int = 2, sweep: bool = True,
             runs: list[Path] | None = None) -> dict:
-    """Write ``comparison.md`` / ``.json`` (and the figures) in ``out``; returns the JSON."""
+    """Write ``comparison.md`` / ``.json`` (and the figures) in ``out``; returns the JSON.
+    ``episodes`` caps each suite (an int: every suite; a string: ``parse_episodes``)."""
     out = Path(out)
+    episodes = parse_episodes(None if episodes is None else str(episodes))
     policies = list(policies or default_policies())
     if REFERENCE not in policies:
         policies.append(REFERENCE)
@@ -200,7 +235,7 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
     result = {"policies": policies, "suites": present, "skipped_suites": skipped, "episodes_cap": episodes,
               "summaries": {}, "mcnemar": {}, "false_release_by_event": {}, "drop_causes": {}}
     lines = ["# Comparison of release policies", "",
-             f"Every policy on the same episodes of each suite (harness seed 0{'' if episodes is None else f', first {episodes} episodes per suite'}). "
+             f"Every policy on the same episodes of each suite (harness seed 0{_cap_text(episodes)}). "
              "Rates in % with Wilson 95 % intervals; *success* is a handover or, without a pull, holding; "
              f"McNemar: exact two-sided test on the discordant episodes against {REFERENCE}.", ""]
     if skipped:

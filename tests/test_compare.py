@@ -71,3 +71,16 @@ def test_tradeoff_figure_draws_sweeps_as_curves_and_policies_as_points(tmp_path)
     curves = {"threshold": [(40.0, 2.0, "0.4"), (10.0, 8.0, "1.0")], "gmm-bayes": [(30.0, 3.0, "0.9")]}
     plot_tradeoff({"ppo": (20.0, 1.0), "dqn": (15.0, 4.0)}, curves, tmp_path / "tradeoff.png")
     assert (tmp_path / "tradeoff.png").stat().st_size > 1000
+
+
+def test_episode_caps_per_suite():
+    from eval.compare import ALL_SUITES, _suite, parse_episodes
+
+    assert parse_episodes(None) == {} and parse_episodes("100") == {ALL_SUITES: 100}
+    caps = parse_episodes("100,test=1000,paper=3")
+    assert caps == {ALL_SUITES: 100, "test": 1000, "paper": 3}
+    assert (len(_suite("test", caps)), len(_suite("paper", caps)), len(_suite("receivers", caps))) == (1000, 3, 100)
+    assert len(_suite("receivers", parse_episodes("paper=3"))) == 200  # not named, no default: whole
+    for bad in ("0", "-5", "x", "tset=10", "test=", "test=1.5"):
+        with pytest.raises(ValueError, match="episodes"):
+            parse_episodes(bad)

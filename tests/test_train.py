@@ -71,6 +71,7 @@ def test_each_algorithm_trains_and_saves(trained, algo):
     log = [json.loads(line) for line in (run / "evaluations.jsonl").read_text().splitlines()]
     assert len(log) == 1 and log[0]["timesteps"] >= 300 and log[0]["episodes"] == 1  # the closing evaluation
     assert len(list((run / "checkpoints").glob("model_*_steps.zip"))) == 1  # older ones pruned
+    assert "time/total_timesteps" in (run / "sb3-logs" / "from-0" / "progress.csv").read_text()  # SB3's logger
 
 
 def test_release_prior_starts_the_policy_cautious(tmp_path):
@@ -198,6 +199,35 @@ def test_classifier_round_trip_and_label(tmp_path):
     assert [policy.probability(o) for o in observations] == [loaded.probability(o) for o in observations]
 
 
+def test_classifier_rule_selection_by_replay_equals_playing_each_rule():
+    from train.classifier import select_rule
+
+    policy = make_agent("classifier")
+    rules = [(0.9, 1), (0.9, 8), (0.999, 1), (0.999, 5)]
+    scores = select_rule(policy, 4, thresholds=(0.9, 0.999), confirms=(1, 5, 8))
+    for threshold, confirm in rules:
+        policy.threshold, policy.confirm = threshold, confirm
+        played = evaluate_on_validation(policy.reset, policy.act, 4)
+        assert scores[threshold, confirm]["statuses"] == played["statuses"], (threshold, confirm)
+    assert len({str(scores[r]["statuses"]) for r in rules}) > 1  # the rules differ on these episodes
+
+
+def test_classifier_confirms_a_release_over_consecutive_samples():
+    from train.classifier import ReleaseAtStep, first_release
+
+    p = np.array([0.2, 0.95, 0.3, 0.95, 0.96, 0.97, 0.1])
+    assert [first_release(p, 0.9, c) for c in (1, 2, 3, 4)] == [1, 4, 5, None]
+    schedule = ReleaseAtStep(5)  # the replay releases at the call first_release names
+    schedule.reset()
+    assert [schedule.act(None) for _ in p] == [0, 0, 0, 0, 0, 1, 1]
+    policy = make_agent("classifier")
+    values = iter(p)
+    policy.probability = lambda observation: next(values)  # the rule alone, on these probabilities
+    policy.threshold, policy.confirm = 0.9, 3
+    policy.reset()
+    assert [policy.act(None) for _ in p] == [0, 0, 0, 0, 0, 1, 0]
+
+
 def test_shipped_agents_play_paper_episodes_by_name(tmp_path):
     from eval.harness import evaluate
     from eval.policies import POLICIES
@@ -269,3 +299,75 @@ def test_ray_tune_sweep_keeps_the_trial_best_on_validation(tmp_path):
     assert result["best"]["values"]["release_q_offset"] == 100.0 and result["best"][SCORE] == scores[100.0]
     best = yaml.safe_load((tmp_path / "sweep" / "best.yml").read_text())
     assert best["handover_train"]["release_q_offset"] == 100.0
+
+
+class _ReleaseLogEnv:
+    """A toy stopping problem: hold (0) or release (1); an episode ends at the release or after
+    ``HORIZON`` steps; ``releases`` logs the step of each release (None: held to the end)."""
+
+    HORIZON = 30
+
+    def __new__(cls):
+        import gymnasium as gym
+
+        class Env(gym.Env):
+            observation_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+            action_space = gym.spaces.Discrete(2)
+
+            def __init__(self):
+                self.releases, self.t = [], 0
+
+            def reset(self, seed=None, options=None):
+                super().reset(seed=seed)
+                self.t = 0
+                return np.zeros(1, np.float32), {}
+
+            def step(self, action):
+                self.t += 1
+                if action == 1:
+                    self.releases.append(self.t - 1)
+                elif self.t == cls.HORIZON:
+                    self.releases.append(None)
+                return np.zeros(1, np.float32), 0.0, action == 1 or self.t == cls.HORIZON, False, {}
+
+        return Env()
+
+
+def _release_steps(max_step: int, release_q_offset: float, seed: int = 0) -> list:
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from train.exploration import ReleaseTimeDQN
+    from train.train import set_release_prior
+
+    vec = DummyVecEnv([_ReleaseLogEnv, _ReleaseLogEnv])
+    model = ReleaseTimeDQN("MlpPolicy", vec, release_time_max_step=max_step, learning_starts=10**6, seed=seed,
+                           device="cpu")
+    set_release_prior(model, "dqn", {"release_prior": 0.01, "release_q_offset": release_q_offset})
+    model.learn(3000)
+    return [step for env in vec.envs for step in env.releases]
+
+
+def test_release_time_exploration_releases_once_per_episode_at_a_uniform_step():
+    steps = _release_steps(max_step=40, release_q_offset=100.0)  # greedy: always hold
+    released = [s for s in steps if s is not None]
+    assert len(steps) > 90
+    assert set(released) <= set(range(_ReleaseLogEnv.HORIZON))
+    assert len(set(released)) >= 25  # spread over the horizon, not bunched at the start
+    assert abs(np.mean(released) - 14.5) < 3.0  # uniform on 0..29: mean 14.5
+    assert 0.15 < steps.count(None) / len(steps) < 0.35  # T >= 30 (10 of 40 values): held to the end
+    assert steps == _release_steps(max_step=40, release_q_offset=100.0)  # the same seed, the same draws
+
+
+def test_release_time_exploration_keeps_the_greedy_release():
+    steps = _release_steps(max_step=40, release_q_offset=-100.0)  # greedy: always release
+    assert steps and set(steps) == {0}
+
+
+def test_exploration_setting_is_checked(tmp_path):
+    data = yaml.safe_load((CONFIG_DIR / "dqn_release_time.yml").read_text())
+    for bad, algo in (("boltzmann", "dqn"), ("release-time", "ppo")):
+        data["handover_train"]["exploration"] = bad
+        path = tmp_path / "bad.yml"
+        path.write_text(yaml.safe_dump(data))
+        with pytest.raises(ValueError, match="exploration"):
+            load_config(algo, path)

@@ -3,7 +3,10 @@
 ``AgentPolicy`` wraps a Stable-Baselines3 model loaded from its zip without any env: at
 ``reset`` it clears the recurrent state (RecurrentPPO's LSTM) and the frame stack; ``act`` feeds
 the observation alone (stacked as ``VecFrameStack`` stacks it during training, when the model was
-trained on stacked frames) to ``model.predict(..., deterministic=True)``.
+trained on stacked frames) to ``model.predict(..., deterministic=True)``.  For PPO and DQN it
+computes what ``predict`` computes -- the argmax of the action logits (PPO's mode of its
+categorical) or of the Q-values -- with the policy's own modules, without ``predict``'s per-call
+mode switch, tensor conversion and distribution object (half of its time per call, measured).
 
 Names: ``ppo``, ``dqn``, ``recurrent-ppo`` and ``classifier`` load the shipped files in
 ``train/agents/`` (package data); ``ppo:PATH``, ``dqn:PATH``, ``recurrent-ppo:PATH`` and
@@ -16,6 +19,7 @@ import importlib.resources
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from handover_gym.observations import FEATURES_DIM
 
@@ -55,6 +59,7 @@ class AgentPolicy:
         # VecFrameStack concatenates frames along the last axis, oldest first
         self.frames = shape[-1] // FEATURES_DIM if len(shape) == 1 else 1
         self.recurrent = hasattr(model.policy, "lstm_actor")
+        model.policy.set_training_mode(False)
         self.reset()
 
     def reset(self) -> None:
@@ -73,9 +78,17 @@ class AgentPolicy:
             action, self.state = self.model.predict(observation, state=self.state,
                                                     episode_start=self.episode_start, deterministic=True)
             self.episode_start = np.zeros((1,), dtype=bool)
-        else:
-            action, _ = self.model.predict(observation, deterministic=True)
-        return int(action)
+            return int(action)
+        return int(self._scores(torch.from_numpy(observation[None])).argmax())
+
+    def _scores(self, observation: torch.Tensor) -> torch.Tensor:
+        """PPO's action logits or DQN's Q-values of a batch of observations."""
+        policy = self.model.policy
+        with torch.no_grad():
+            if hasattr(policy, "q_net"):
+                return policy.q_net(observation)
+            features = policy.extract_features(observation, policy.pi_features_extractor)
+            return policy.action_net(policy.mlp_extractor.forward_actor(features))
 
 
 def load_model(algo: str, path: Path | str):
