@@ -317,7 +317,9 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
     * Resuming: calling again with the same arguments plays only the (policy, index) episodes not
       yet in ``episodes.jsonl`` (a last line cut short is dropped).  ``out_dir/run.json`` records
       the run (suite size and checksum, policy names, seed, env kwargs); a call describing a
-      different run raises ValueError before anything is played or written.
+      different run raises ValueError before anything is played or written.  A call that differs
+      only in its policies plays the same episodes: the directory adds the new policies to
+      ``run.json`` and keeps every record; the summary is of the policies asked for.
     * ``workers`` > 1: episodes run in that many "spawn" worker processes (capped at the cores
       available, ``available_cores``, and at the episodes left), each building one env
       (``ShadowHandoverEnv(**env_kwargs)``) and its policies once; the results are the same as
@@ -371,10 +373,13 @@ def _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_fac
             recorded = json.loads(run_path.read_text())
         except ValueError as err:
             raise ValueError(f"{run_path} is not readable JSON ({err}); use another directory") from None
-        if recorded != run:
-            changed = sorted(k for k in run.keys() | recorded.keys()
-                             if not isinstance(recorded, dict) or recorded.get(k) != run.get(k))
+        changed = sorted(k for k in run.keys() | (recorded.keys() if isinstance(recorded, dict) else set())
+                         if not isinstance(recorded, dict) or recorded.get(k) != run.get(k))
+        if changed and changed != ["policies"]:
             raise ValueError(f"{out_dir} holds a different run (differs in {changed}); use another directory")
+        if changed:  # the same episodes for other policies: the run directory takes them in
+            run = {**run, "policies": recorded["policies"] + [p for p in run["policies"] if p not in recorded["policies"]]}
+            _write_atomically(run_path, (json.dumps(run, indent=2) + "\n").encode())
     elif episodes_path.exists():
         raise ValueError(f"{episodes_path} exists without {RUN_FILE}: cannot tell which run it belongs to")
     else:

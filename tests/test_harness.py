@@ -165,13 +165,28 @@ def test_a_different_run_into_the_same_directory_is_refused(first_run, tmp_path)
     shutil.copytree(original_dir, out_dir)
     before = {name: (out_dir / name).read_bytes() for name in (RUN_FILE, EPISODES_FILE)}
     quiet_longer = Scenario(ObjectSpec("cube"), (), duration=1.5)
-    different_runs = [dict(seed=1), dict(policy_names=["never"]), dict(scenarios=[quiet_longer] + SUITE[1:]),
+    different_runs = [dict(seed=1), dict(seed=1, policy_names=["never"]), dict(scenarios=[quiet_longer] + SUITE[1:]),
                       dict(scenarios=SUITE[:2]), dict(env_kwargs={"noise_scale": 2.0})]
     for change in different_runs:
         args = dict(scenarios=SUITE, policy_names=NAMES, seed=0, env_kwargs=None) | change
         with pytest.raises(ValueError, match="different run"):
             evaluate(out_dir=out_dir, policy_factory=make_test_policy, progress=False, **args)
     assert {name: (out_dir / name).read_bytes() for name in before} == before
+
+
+def test_a_run_directory_takes_in_other_policies_on_the_same_episodes(first_run, tmp_path):
+    original_dir, summary, records = first_run
+    out_dir = tmp_path / "grows"
+    only_never = evaluate(SUITE, ["never"], out_dir, policy_factory=make_test_policy, progress=False)
+    assert only_never == {"never": summary["never"]}
+    both = evaluate(SUITE, NAMES, out_dir, policy_factory=make_test_policy, progress=False)  # adds the other
+    assert both == summary
+    assert json.loads((out_dir / RUN_FILE).read_text())["policies"] == ["never"] + [n for n in NAMES if n != "never"]
+    grown = by_key(read_records(out_dir))
+    assert {k: without_wall_time(r) for k, r in grown.items()} == {
+        k: without_wall_time(r) for k, r in by_key(records).items()}  # each episode once, as one run plays it
+    assert evaluate(SUITE, ["never"], out_dir, policy_factory=make_test_policy, progress=False) == only_never
+    assert len(read_records(out_dir)) == len(grown)  # nothing replayed
 
 
 def test_unknown_policy_is_refused_before_anything_is_written(tmp_path):
