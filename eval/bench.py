@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from eval.bench_scale import run_scale_bench, vector_steps_per_s
+from eval.bench_train import run_train_bench
 from handover_gym.observations import DEVIATION_E, FEATURES_DIM, LOAD_CHANGE
 from handover_gym.scenarios import PerturbationEvent
 from handover_gym.session import GraspSession
@@ -126,7 +127,7 @@ def run_gmm_bench(repeats: int = 5000) -> dict:
 
 def write_bench(out_dir: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = run_bench() | run_env_bench() | run_gmm_bench() | run_scale_bench()
+    figures = run_bench() | run_env_bench() | run_gmm_bench() | run_scale_bench() | run_train_bench()
     (out_dir / "bench.json").write_text(json.dumps(figures, indent=2) + "\n")
     return figures
 

@@ -58,7 +58,7 @@ def test_bench_rounds_clock_the_physics_and_the_sensor_inside_the_loop(monkeypat
 
 
 def test_cli_bench_writes_the_figures_it_prints(tmp_path, monkeypatch, capsys):
-    """``handover bench`` writes the inner loop's, the env's, the GMM's and the scale figures to bench.json and
+    """``handover bench`` writes the inner loop's, the env's, the GMM's, the scale and the training figures to bench.json and
     prints the same (the measurements themselves: the tests above)."""
     from eval.cli import main
 
@@ -66,8 +66,10 @@ def test_cli_bench_writes_the_figures_it_prints(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(bench, "run_env_bench", lambda: {"env_steps_per_s": 1234.5})
     monkeypatch.setattr(bench, "run_gmm_bench", lambda: {"gmm_decision_us": 7.0})
     monkeypatch.setattr(bench, "run_scale_bench", lambda: {"ray_over_local": 0.5})
+    monkeypatch.setattr(bench, "run_train_bench", lambda: {"train_over_vector": 0.6})
     assert main(["bench", "--out", str(tmp_path)]) == 0
-    expected = {"world_over_physics": 0.9, "env_steps_per_s": 1234.5, "gmm_decision_us": 7.0, "ray_over_local": 0.5}
+    expected = {"world_over_physics": 0.9, "env_steps_per_s": 1234.5, "gmm_decision_us": 7.0, "ray_over_local": 0.5,
+                "train_over_vector": 0.6}
     assert json.loads((tmp_path / "bench.json").read_text()) == expected
     assert json.loads(capsys.readouterr().out) == expected
 
