@@ -84,3 +84,17 @@ def test_episode_caps_per_suite():
     for bad in ("0", "-5", "x", "tset=10", "test=", "test=1.5"):
         with pytest.raises(ValueError, match="episodes"):
             parse_episodes(bad)
+
+
+def test_distance_to_targets_doubles_the_bounds_on_holdout_objects():
+    from eval.compare import distance_to_targets, target_table
+
+    def entry(fr, drop, missed):
+        return {"false_release_rate": {"rate": fr}, "drop_rate": {"rate": drop}, "missed_handover_rate": {"rate": missed}}
+
+    summaries = {"test": {"a": entry(0.015, 0.0, None)}, "holdout-objects": {"a": entry(0.015, 0.03, 0.03)}}
+    targets = distance_to_targets(summaries, ["a"])["a"]
+    assert [v["met"] for v in targets["test"].values()] == [False, True, True]  # 1.5 > 1; 0 <= 1; no pull: 0
+    assert [v["met"] for v in targets["holdout-objects"].values()] == [True, False, True]  # bounds 2, 2, 4
+    assert targets["holdout-objects"]["missed_handover_rate"]["bound"] == 4.0
+    assert "| a | 1.5 | **0.0** | **0.0** | **1.5** | 3.0 | **3.0** |" in target_table({"a": targets})
