@@ -115,7 +115,8 @@ def _compare(args: argparse.Namespace) -> dict:
     policies = [n.strip() for n in args.policy.split(",") if n.strip()] if args.policy else None
     suites = tuple(s.strip() for s in args.suites.split(",")) if args.suites else COMPARE_SUITES
     runs = [Path(r) for r in args.runs.split(",")] if args.runs else None
-    result = compare(args.out, policies, suites, args.episodes, args.workers, not args.no_sweep, runs)
+    result = compare(args.out, policies, suites, args.episodes, args.workers, not args.no_sweep, runs,
+                     args.figure_episodes)
     return {"report": str(Path(args.out) / "comparison.md"), "skipped_suites": result["skipped_suites"]}
 
 
@@ -189,6 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--suites", default=None, help="comma-separated suites (default: all held-out suites)")
     cmp.add_argument("--episodes", default=None,
                      help="N: the first N episodes of each suite; N,SUITE=M: M of SUITE, N of the others")
+    cmp.add_argument("--figure-episodes", type=int, default=None,
+                     help="test episodes of the trade-off sweeps and the per-seed IQM (default: as test)")
     cmp.add_argument("--runs", default=None, help="comma-separated training run dirs: learning curves, seed IQM")
     cmp.add_argument("--no-sweep", action="store_true", help="skip the threshold sweeps of the trade-off figure")
     cmp.add_argument("--workers", type=int, default=2)

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.stats import binomtest
 
 from baselines import BASELINES
-from eval.harness import EPISODES_FILE, evaluate
+from eval.harness import EPISODES_FILE, evaluate, summarize
 from handover_gym.scenarios import Scenario
 from handover_gym.suites import SUITES, load_suite
 from train.agents import AGENTS, shipped_path
@@ -224,21 +224,28 @@ def _miss_fr(entry: dict) -> tuple[float, float]:
     return 100 * (entry["missed_handover_rate"]["rate"] or 0.0), 100 * entry["false_release_rate"]["rate"]
 
 
-def tradeoff(out: Path, policies: list[str], summaries: dict, episodes: dict[str, int], workers: int) -> dict:
-    """The sweep policies on ``SWEEP_SUITE`` and the figure; returns the plotted points."""
+def tradeoff(out: Path, policies: list[str], episodes: int | None, workers: int) -> dict:
+    """The sweep policies on the first ``episodes`` of ``SWEEP_SUITE`` (all: None) and the figure,
+    each policy's point from the same episodes of its records; returns the plotted points."""
+    scenarios = load_suite(SWEEP_SUITE)[:episodes]
     sweep_names = [f"{base}@{v}" for base, values in SWEEPS.items() if base in BASELINES for v in values]
-    summary = evaluate(_suite(SWEEP_SUITE, episodes), sweep_names, out / f"sweep-{SWEEP_SUITE}", workers=workers)
+    summary = evaluate(scenarios, sweep_names, out / f"sweep-{SWEEP_SUITE}", workers=workers)
     curves = {}
     for name in sweep_names:
         base, _, value = name.partition("@")
         curves.setdefault(base, []).append((*_miss_fr(summary[name]), value))
-    points = {name: _miss_fr(summaries[SWEEP_SUITE][name]) for name in policies}
+    played = summarize([r for r in read_records(out / SWEEP_SUITE) if r["index"] < len(scenarios)
+                        and r["policy"] in policies], policies)
+    if any(played[name]["episodes"] != len(scenarios) for name in policies):
+        raise ValueError(f"the trade-off needs the first {len(scenarios)} {SWEEP_SUITE} episodes of every policy")
+    points = {name: _miss_fr(played[name]) for name in policies}
     plot_tradeoff(points, curves, out / "tradeoff.png")
-    return {"curves": curves, "points": points}
+    return {"episodes": len(scenarios), "curves": curves, "points": points}
 
 
-def seed_figures(out: Path, run_dirs: list[Path], episodes: dict[str, int], workers: int) -> dict:
-    """Learning curves of every run, and each seed's ``best.zip`` on ``SEED_SUITE`` with rliable's IQM."""
+def seed_figures(out: Path, run_dirs: list[Path], episodes: int | None, workers: int) -> dict:
+    """Learning curves of every run, and each seed's ``best.zip`` on the first ``episodes`` of
+    ``SEED_SUITE`` (all: None) with rliable's IQM."""
     from train.curves import iqm_intervals, plot_learning_curves, run_algo, seed_runs
 
     labels = {run_dir.name: run_dir for run_dir in run_dirs}
@@ -247,7 +254,7 @@ def seed_figures(out: Path, run_dirs: list[Path], episodes: dict[str, int], work
     for label, run_dir in labels.items():
         runs = seed_runs(run_dir)
         names = [f"{run_algo(path)}:{path / 'best.zip'}" for path in runs.values()]
-        summary = evaluate(_suite(SEED_SUITE, episodes), names, out / f"seeds-{label}", workers=workers)
+        summary = evaluate(load_suite(SEED_SUITE)[:episodes], names, out / f"seeds-{label}", workers=workers)
         success = [(summary[n]["handover_rate"]["count"] + summary[n]["held_rate"]["count"]) / summary[n]["episodes"]
                    for n in names]
         per_seed[label] = dict(zip(runs, success))
@@ -257,11 +264,15 @@ def seed_figures(out: Path, run_dirs: list[Path], episodes: dict[str, int], work
 
 def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[str, ...] = COMPARE_SUITES,
             episodes: int | str | None = None, workers: int = 2, sweep: bool = True,
-            runs: list[Path] | None = None) -> dict:
+            runs: list[Path] | None = None, figure_episodes: int | None = None) -> dict:
     """Write ``comparison.md`` / ``.json`` (and the figures) in ``out``; returns the JSON.
-    ``episodes`` caps each suite (an int: every suite; a string: ``parse_episodes``)."""
+    ``episodes`` caps each suite (an int: every suite; a string: ``parse_episodes``);
+    ``figure_episodes`` caps the trade-off's sweeps and the seeds' evaluations on ``test`` (None:
+    as many as ``test`` plays)."""
     out = Path(out)
     episodes = parse_episodes(None if episodes is None else str(episodes))
+    test_cap = episodes.get(SWEEP_SUITE, episodes.get(ALL_SUITES))
+    figure_episodes = test_cap if figure_episodes is None else min(figure_episodes, test_cap or figure_episodes)
     policies = list(policies or default_policies())
     if REFERENCE not in policies:
         policies.append(REFERENCE)
@@ -289,12 +300,14 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
         result["targets"] = targets = distance_to_targets(result["summaries"], policies)
         lines += target_table(targets)
     if sweep and SWEEP_SUITE in present:
-        result["tradeoff"] = tradeoff(out, policies, result["summaries"], episodes, workers)
-        lines += ["## Trade-off", "", f"![false release against missed handover on {SWEEP_SUITE}](tradeoff.png)", ""]
+        result["tradeoff"] = tradeoff(out, policies, figure_episodes, workers)
+        lines += ["## Trade-off", "", f"False release against missed handover on the first "
+                  f"{result['tradeoff']['episodes']} {SWEEP_SUITE} episodes: the sweeps as curves, every policy as a point.",
+                  "", f"![false release against missed handover on {SWEEP_SUITE}](tradeoff.png)", ""]
     if runs:
-        result["seeds"] = seeds = seed_figures(out, [Path(r) for r in runs], episodes, workers)
+        result["seeds"] = seeds = seed_figures(out, [Path(r) for r in runs], figure_episodes, workers)
         lines += ["## Training seeds", "", "![validation success against env steps](learning_curves.png)", "",
-                  f"Success on {SEED_SUITE} of each seed's best.zip; interquartile mean across seeds with "
+                  f"Success on the first {figure_episodes or len(load_suite(SEED_SUITE))} {SEED_SUITE} episodes of each seed's best.zip; interquartile mean across seeds with "
                   "stratified-bootstrap 95 % intervals (rliable).", "",
                   "| run | seeds | per-seed success | IQM [95 % CI] |", "|---|---|---|---|"]
         for label, iqm in seeds["iqm"].items():

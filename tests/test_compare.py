@@ -98,3 +98,16 @@ def test_distance_to_targets_doubles_the_bounds_on_holdout_objects():
     assert [v["met"] for v in targets["holdout-objects"].values()] == [True, False, True]  # bounds 2, 2, 4
     assert targets["holdout-objects"]["missed_handover_rate"]["bound"] == 4.0
     assert "| a | 1.5 | **0.0** | **0.0** | **1.5** | 3.0 | **3.0** |" in target_table({"a": targets})
+
+
+def test_tradeoff_points_come_from_the_sweeps_episodes(tmp_path):
+    from eval.compare import SWEEPS, _miss_fr, read_records
+    from eval.harness import summarize
+
+    result = compare(tmp_path, ["never", "gmm-bayes"], suites=("test",), episodes=3, workers=1, figure_episodes=2)
+    assert result["tradeoff"]["episodes"] == 2
+    sweep = read_records(tmp_path / "sweep-test")
+    assert {r["index"] for r in sweep} == {0, 1} and len(sweep) == 2 * sum(len(v) for v in SWEEPS.values())
+    first_two = summarize([r for r in read_records(tmp_path / "test") if r["index"] < 2], ["never", "gmm-bayes"])
+    assert result["tradeoff"]["points"] == {n: _miss_fr(first_two[n]) for n in ("never", "gmm-bayes")}
+    assert "first 2 test episodes" in (tmp_path / "comparison.md").read_text()
