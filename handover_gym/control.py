@@ -7,6 +7,7 @@ contact forces as the ``oracle`` ablation.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from handover_gym.sensing import ContactEstimate
@@ -18,6 +19,33 @@ def set_torque_mode(world: World) -> None:
     ids = world.finger_actuator_id
     world.model.actuator_gainprm[ids, 0] = 1.0
     world.model.actuator_biasprm[ids, :3] = 0.0
+
+
+@numba.njit(cache=True)
+def _force_command_kernel(gain, f_sensed_ref_B, f_sensed_B, f_hold_B, feedforward, out_B):
+    """The force each fingertip is to exert, palm frame B (3, 3; N), into ``out_B``:
+    K (F̂̄ − F̂) + F̄ (without F̄ when not ``feedforward``), element by element."""
+    for j in range(3):
+        for i in range(3):
+            command = gain * (f_sensed_ref_B[j, i] - f_sensed_B[j, i])
+            if feedforward:
+                command += f_hold_B[j, i]
+            out_B[j, i] = command
+
+
+@numba.njit(cache=True)
+def _effort_to_ctrl_kernel(torque, posture_stiffness, q_ref, qpos, qpos_adr, limit, ctrl, actuator_id):
+    """Γ = ``torque`` + K_q (q̄ − q), clipped to ± the joints' effort limits, written into ``ctrl``
+    (N·m; the posture term only when K_q is not zero, so K_q = 0 adds nothing, not 0·(q̄ − q))."""
+    for i in range(torque.shape[0]):
+        effort = torque[i]
+        if posture_stiffness != 0.0:
+            effort += posture_stiffness * (q_ref[i] - qpos[qpos_adr[i]])
+        if effort < -limit[i]:
+            effort = -limit[i]
+        if effort > limit[i]:
+            effort = limit[i]
+        ctrl[actuator_id[i]] = effort
 
 
 class EffortController:
@@ -78,6 +106,7 @@ class EffortController:
         self.f_hold_B = np.zeros((3, 3))  # F̄ = J^†ᵀ Γ̄: the wrench that holds the grasp
         self.f_sensed_ref_B: np.ndarray | None = None  # F̂̄: the force source's reading of the settled grasp
         self.q_ref = np.zeros(0)
+        self._command_B = np.empty((3, 3))  # the force command of the latest sample (reused buffer)
 
     def attach(self, world: World) -> None:
         set_torque_mode(world)
@@ -92,14 +121,12 @@ class EffortController:
     def update(self, world: World, estimate: ContactEstimate) -> None:
         if self.f_sensed_ref_B is None:
             raise RuntimeError("EffortController.update before capture_reference")
-        command_B = self.gain * (self.f_sensed_ref_B - estimate.forces_B)
-        if self.feedforward:
-            command_B += self.f_hold_B
+        command_B = self._command_B
+        _force_command_kernel(self.gain, self.f_sensed_ref_B, estimate.forces_B, self.f_hold_B, self.feedforward,
+                              command_B)
         torque = world.joint_torques_for_forces(command_B, estimate.points_W)
-        if self.posture_stiffness:
-            torque += self.posture_stiffness * (self.q_ref - world.finger_qpos())
-        limit = world.finger_effort_limit_nm
-        world.data.ctrl[world.finger_actuator_id] = np.minimum(np.maximum(torque, -limit, out=torque), limit, out=torque)
+        _effort_to_ctrl_kernel(torque, self.posture_stiffness, self.q_ref, world.data.qpos, world.finger_qpos_adr,
+                               world.finger_effort_limit_nm, world.data.ctrl, world.finger_actuator_id)
 
 
 # Position servo gains of the comparator.  Shadow does not publish its position loop's stiffness;

@@ -29,6 +29,7 @@ import time
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 from handover_gym import hand
@@ -89,6 +90,21 @@ _INSTABILITY_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
 _INSTABILITY_WARNING_IDX = np.array([int(w) for w in _INSTABILITY_WARNINGS])
+_STEP_OK, _STEP_WARNED, _STEP_NON_FINITE = 0, 1, 2
+
+
+@numba.njit(cache=True)
+def _step_trouble(warning_number, watched, seen_counts, qacc) -> int:
+    """``_STEP_WARNED`` when a watched MuJoCo warning's count differs from ``seen_counts``,
+    ``_STEP_NON_FINITE`` when an acceleration is NaN or infinite, else ``_STEP_OK`` (one pass in C
+    instead of three numpy calls per sample)."""
+    for k in range(watched.shape[0]):
+        if warning_number[watched[k]] != seen_counts[k]:
+            return _STEP_WARNED
+    for i in range(qacc.shape[0]):
+        if not np.isfinite(qacc[i]):
+            return _STEP_NON_FINITE
+    return _STEP_OK
 
 
 @dataclass(frozen=True)
@@ -228,11 +244,20 @@ class World:
         self.finger_qpos_adr = np.concatenate([f.qpos_adr for f in self.fingers])
         self.finger_effort_limit_nm = np.concatenate([f.effort_limit_nm for f in self.fingers])
         self._jacp = np.zeros((3, m.nv))
+        # per finger: (BioTac body, its columns of ``_jacp`` as a view, its entries of the (10,) stack)
+        self._finger_jacobian_views = tuple((f.biotac_body_id, self._jacp[:, f.dof_slice], f.finger_slice)
+                                            for f in self.fingers)
         self.physics_time_s = 0.0  # wall time spent inside mj_step (for the benchmark)
         self._warning_counts = np.zeros(len(_INSTABILITY_WARNINGS), dtype=int)
+        # Views into MjData (its buffers never move: the data is reset and restored in place), so
+        # that the per-sample code does not build them anew.
+        self._warning_number = self.data.warning.number
+        self._qacc = self.data.qacc
+        self._palm_rot_W = self.data.xmat[self.palm_body_id].reshape(3, 3)
+        self._palm_pos_W = self.data.xpos[self.palm_body_id]
         # Gather indices into sensordata / site arrays, so each reading is one numpy operation.
         netforce_adr = np.array([f.netforce_adr for f in self.fingers])
-        self._netforce_found_idx = netforce_adr
+        self.netforce_found_idx = netforce_adr
         self.netforce_force_idx = netforce_adr[:, None] + np.arange(1, 4)
         self._netforce_pos_idx = netforce_adr[:, None] + np.arange(4, 7)
         self.biotac_site_ids = np.array([f.biotac_site_id for f in self.fingers])
@@ -297,23 +322,25 @@ class World:
         start = time.perf_counter()
         mujoco.mj_step(self.model, self.data, nstep)
         self.physics_time_s += time.perf_counter() - start
-        counts = self.data.warning.number[_INSTABILITY_WARNING_IDX]
-        if (counts != self._warning_counts).any():
+        trouble = _step_trouble(self._warning_number, _INSTABILITY_WARNING_IDX, self._warning_counts, self._qacc)
+        if trouble == _STEP_WARNED:
+            counts = self._warning_number[_INSTABILITY_WARNING_IDX]
             new = [mujoco.mjtWarning(w).name for w, c, c0 in zip(_INSTABILITY_WARNINGS, counts, self._warning_counts) if c != c0]
             self._warning_counts[:] = counts
             raise PhysicsInstability(f"MuJoCo warning {', '.join(new)} at t={self.data.time:.3f} s")
-        if not np.isfinite(self.data.qacc).all():
+        if trouble == _STEP_NON_FINITE:
             raise PhysicsInstability(f"non-finite acceleration at t={self.data.time:.3f} s")
 
     # -- frames and contact readings -----------------------------------------------------------
     @property
     def palm_rot_W(self) -> np.ndarray:
-        """Rotation from the palm frame B to world, 3x3."""
-        return self.data.xmat[self.palm_body_id].reshape(3, 3)
+        """Rotation from the palm frame B to world, 3x3 (a view of ``data.xmat``: it follows the state)."""
+        return self._palm_rot_W
 
     @property
     def palm_pos_W(self) -> np.ndarray:
-        return self.data.xpos[self.palm_body_id]
+        """The palm's origin in world (m; a view of ``data.xpos``)."""
+        return self._palm_pos_W
 
     def contact_forces_B(self) -> np.ndarray:
         """(3, 3): net force each BioTac skin exerts on the object, palm frame B, N (ground truth)."""
@@ -326,7 +353,7 @@ class World:
     def contact_points_W(self) -> np.ndarray:
         """(3, 3): force-weighted contact point on each skin (world, m); pad centre when untouched."""
         sd = self.data.sensordata
-        touching = sd[self._netforce_found_idx] > 0
+        touching = sd[self.netforce_found_idx] > 0
         if touching.all():
             return sd[self._netforce_pos_idx]
         return np.where(touching[:, None], sd[self._netforce_pos_idx], self.pad_points_W())
@@ -338,7 +365,7 @@ class World:
 
     def touching(self) -> np.ndarray:
         """(3,) bool: which skins touch something."""
-        return self.data.sensordata[self._netforce_found_idx] > 0
+        return self.data.sensordata[self.netforce_found_idx] > 0
 
     def finger_jacobians_B(self, points_W: np.ndarray) -> list[np.ndarray]:
         """J_j(q_j) (3, n_j) of each finger's skin point ``points_W[j]`` w.r.t. its actuated joints,
@@ -353,12 +380,12 @@ class World:
         """(10,): Σ_j J_j(q_j)ᵀ F_j, the joint torques with which the three fingers exert the forces
         ``forces_B`` (3, 3; palm frame) at the skin points ``points_W`` (3, 3; world), stacked in
         ``finger_slice`` order.  Computed as J_Wᵀ (R F_B), one ``mj_jac`` per finger."""
-        forces_W = forces_B @ self.palm_rot_W.T
+        forces_W = forces_B @ self._palm_rot_W.T
         torque = np.empty(len(self.finger_actuator_id))
         jacp, m, d = self._jacp, self.model, self.data
-        for j, f in enumerate(self.fingers):
-            mujoco.mj_jac(m, d, jacp, None, points_W[j], f.biotac_body_id)
-            torque[f.finger_slice] = forces_W[j] @ jacp[:, f.dof_slice]
+        for j, (body_id, jacp_finger, finger_slice) in enumerate(self._finger_jacobian_views):
+            mujoco.mj_jac(m, d, jacp, None, points_W[j], body_id)
+            torque[finger_slice] = forces_W[j] @ jacp_finger
         return torque
 
     def set_grip_capacity(self, capacity_N: float) -> None:
