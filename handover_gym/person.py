@@ -88,6 +88,9 @@ class Person:
         self.pull = next((e for e in self.events if e.is_pull), None)
         self.pushes = tuple(e for e in self.events if not e.is_grip)
         self.grips = tuple(e for e in self.events if e.is_grip)
+        # (start, end) of each, computed once: ``apply`` tests them at every sample
+        self._push_windows = tuple((k, e, e.start, e.end) for k, e in enumerate(self.pushes))
+        self._grip_windows = tuple((e.start, e.end, e) for e in self.grips)
         self.weight_N = world.object_spec.mass * GRAVITY_M_PER_S2
         # event index -> object position and orientation at the push's onset, push axis (world)
         self.push_onset_pose: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -100,7 +103,7 @@ class Person:
     def reset(self) -> None:
         """Person away from the object, not holding it, no force applied."""
         w, d = self.world, self.world.data
-        d.xfrc_applied[w.object_body_id] = 0.0
+        w.object_wrench_W[:] = 0.0
         self._open()
         d.qpos[w.person_qpos_adr] = 0.0
         d.qvel[w.person_dof_adr] = 0.0
@@ -127,17 +130,20 @@ class Person:
         return [e for e in self.events if e.start <= t < e.end]
 
     def grip_event_at(self, t: float) -> PerturbationEvent | None:
-        return next((e for e in self.grips if e.start <= t < e.end), None)
+        for start, end, event in self._grip_windows:
+            if start <= t < end:
+                return event
+        return None
 
     def apply(self, t: float) -> None:
         """Set the person's forces (and, during a grip, the hand's set-point and capacity) for ``t``."""
         w, d = self.world, self.world.data
         wrench_W = None
-        for k, event in enumerate(self.pushes):
-            if event.start <= t < event.end:
+        for k, event, start, end in self._push_windows:
+            if start <= t < end:
                 push_W = self._push_wrench_W(k, event, t)
                 wrench_W = push_W if wrench_W is None else wrench_W + push_W
-        d.xfrc_applied[w.object_body_id] = 0.0 if wrench_W is None else wrench_W
+        w.object_wrench_W[:] = 0.0 if wrench_W is None else wrench_W
         event = self.grip_event_at(t)
         if event is not self.grip:
             self._open()

@@ -25,6 +25,7 @@ Physics options, each chosen for the grasp to hold as a real one does:
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -91,6 +92,7 @@ _INSTABILITY_WARNINGS = (
 )
 _INSTABILITY_WARNING_IDX = np.array([int(w) for w in _INSTABILITY_WARNINGS])
 _STEP_OK, _STEP_WARNED, _STEP_NON_FINITE = 0, 1, 2
+_SQRT_3 = math.sqrt(3.0)
 
 
 @numba.njit(cache=True)
@@ -255,6 +257,9 @@ class World:
         self._qacc = self.data.qacc
         self._palm_rot_W = self.data.xmat[self.palm_body_id].reshape(3, 3)
         self._palm_pos_W = self.data.xpos[self.palm_body_id]
+        self.object_wrench_W = self.data.xfrc_applied[self.object_body_id]  # (6,): force, torque at its centre
+        self._dof_frictionloss = m.dof_frictionloss
+        self._actuator_forcerange = m.actuator_forcerange
         # Gather indices into sensordata / site arrays, so each reading is one numpy operation.
         netforce_adr = np.array([f.netforce_adr for f in self.fingers])
         self.netforce_found_idx = netforce_adr
@@ -392,11 +397,11 @@ class World:
         """The receiver's grip holds up to ``capacity_N`` in any direction: the pad's three
         frictional axes each hold ``capacity_N / sqrt(3)``, so the transmitted force's norm never
         exceeds ``capacity_N`` (and reaches it along a diagonal; along one axis it is 58 %)."""
-        self.model.dof_frictionloss[self.person_pad_dof_adr] = capacity_N / np.sqrt(3.0)
+        self._dof_frictionloss[self.person_pad_dof_adr] = capacity_N / _SQRT_3
 
     def set_person_force_limit(self, limit_N: float) -> None:
         """The person's arm pushes or pulls with at most ``limit_N`` along each axis."""
-        self.model.actuator_forcerange[self.person_actuator_id] = (-limit_N, limit_N)
+        self._actuator_forcerange[self.person_actuator_id] = (-limit_N, limit_N)
 
     def grip_force_W(self) -> np.ndarray:
         """(3,): the force the person's grip exerts on the object now (world, N); zero when open.
