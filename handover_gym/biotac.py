@@ -460,7 +460,6 @@ class BioTacArray:
         contact_pos_E (n, C, 3) m, contact_force_E (n, C, 3) N (force of the object on the skin, in each
         sensor's E frame), contact_valid (n, C) bool; invalid entries may hold anything (even NaN).
         """
-        p = self.params
         valid = np.asarray(contact_valid, dtype=bool)
         shape = np.shape(contact_pos_E)
         if (len(shape) != 3 or shape[0] != self.n_sensors or shape[2] != 3 or np.shape(contact_force_E) != shape
@@ -470,9 +469,16 @@ class BioTacArray:
                 f" ({self.n_sensors}, C); got {np.shape(contact_pos_E)}, {np.shape(contact_force_E)},"
                 f" {np.shape(contact_valid)}"
             )
+        return self.sample_unchecked(np.ascontiguousarray(contact_pos_E, dtype=float),
+                                   np.ascontiguousarray(contact_force_E, dtype=float), valid)
+
+    def sample_unchecked(self, contact_pos_E: np.ndarray, contact_force_E: np.ndarray,
+                       contact_valid: np.ndarray) -> BioTacReading:
+        """``sample`` without its checks, for inputs known to be right: C-contiguous float64 (n, C, 3)
+        arrays and a bool (n, C) array, as ``sensing`` builds them at every sample."""
+        p = self.params
         normal_load_N, electrode_drop_counts = self._normal_load_N, self._electrode_drop_counts
-        _deformation_kernel(np.ascontiguousarray(contact_pos_E, dtype=float),
-                            np.ascontiguousarray(contact_force_E, dtype=float), valid, self.skin_radius_m,
+        _deformation_kernel(contact_pos_E, contact_force_E, contact_valid, self.skin_radius_m,
                             self.skin_axis_x_min_m, self.skin_axis_x_max_m, p.shear_shift_max_m,
                             p.shear_shift_half_force_N, ELECTRODE_POS_E, p.electrode_drop_decay_length_m,
                             p.electrode_drop_max_counts, p.electrode_drop_force_scale_N, normal_load_N,

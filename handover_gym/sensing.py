@@ -161,7 +161,7 @@ class BioTacForceSource:
 
     def measure(self, world: World) -> ContactEstimate:
         rot_E, origin_W = self._sensor_poses_W(world)  # gathered once per sample, used twice
-        reading = self.sensors.sample(*self._contacts_E(world, rot_E, origin_W))
+        reading = self.sensors.sample_unchecked(*self._contacts_E(world, rot_E, origin_W))
         pdc_delta, electrode_delta = self.sensors.tared(reading)
         object_on_tip_E, centre_E, weight_sum = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
         p = self.params
