@@ -53,6 +53,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 
 from handover_gym.scenarios import GRAVITY_M_PER_S2, PerturbationEvent
@@ -79,6 +80,18 @@ def _rotation_angle_about(axis_W: np.ndarray, rot_now: np.ndarray, rot_onset: np
     return math.asin(max(-1.0, min(1.0, float(vee @ axis_W))))
 
 
+@numba.njit(cache=True)
+def _grip_setpoint_kernel(onset_pos_W, level_N, axis_W, is_pull, lift_N, ctrl, actuator_id):
+    """The person's hand set-point during a grip (world, m), into ``ctrl``: the onset position plus
+    the demanded force over the arm's stiffness, the demand being ``level_N`` along ``axis_W`` and,
+    during a pull, ``lift_N`` upwards (the weight the receiver takes)."""
+    for i in range(3):
+        demand_N = level_N * axis_W[i]
+        if is_pull and i == 2:
+            demand_N += lift_N
+        ctrl[actuator_id[i]] = onset_pos_W[i] + demand_N / PERSON_STIFFNESS_N_PER_M
+
+
 class Person:
     """Plays a list of events on a world.  ``apply(t)`` before each block of physics substeps."""
 
@@ -99,6 +112,9 @@ class Person:
         self.grip_axis_W = np.zeros(3)
         self.grip_lost = False  # the object slid out of the grip during the current grip event
         self.capacity_N = 0.0  # what the grip holds now
+        # the capacity whose grip friction and arm force limit the model holds (None: other values,
+        # written by opening or closing), so that a built-up grip's limits are not rewritten every sample
+        self._capacity_in_model_N: float | None = None
 
     def reset(self) -> None:
         """Person away from the object, not holding it, no force applied."""
@@ -152,17 +168,20 @@ class Person:
                 self._close(event)
         if event is None or self.grip_lost:
             return
-        if float(np.linalg.norm(d.qpos[w.person_pad_qpos_adr])) > SLIP_OUT_M:
+        pad_slip_m = d.qpos[w.person_pad_qpos_adr]
+        if math.sqrt(float(pad_slip_m.dot(pad_slip_m))) > SLIP_OUT_M:
             self.grip_lost = True
             self._open()
             return
         self.capacity_N = event.grip_capacity_at(t)
-        w.set_grip_capacity(self.capacity_N)
-        demand_W = event.level(t) * self.grip_axis_W
-        if event.is_pull:
-            demand_W[2] += self.weight_N * event.transfer(t)  # the receiver takes the weight
-        w.set_person_force_limit(GRIP_DEMAND_FRACTION * self.capacity_N / math.sqrt(3.0))
-        d.ctrl[w.person_actuator_id] = self.grip_onset_pos_W + demand_W / PERSON_STIFFNESS_N_PER_M
+        if self.capacity_N != self._capacity_in_model_N:
+            w.set_grip_capacity(self.capacity_N)
+            w.set_person_force_limit(GRIP_DEMAND_FRACTION * self.capacity_N / math.sqrt(3.0))
+            self._capacity_in_model_N = self.capacity_N
+        is_pull = event.is_pull
+        lift_N = self.weight_N * event.transfer(t) if is_pull else 0.0  # the receiver takes the weight
+        _grip_setpoint_kernel(self.grip_onset_pos_W, event.level(t), self.grip_axis_W, is_pull, lift_N, d.ctrl,
+                              w.person_actuator_id)
 
     def _push_wrench_W(self, k: int, event: PerturbationEvent, t: float) -> np.ndarray:
         """The one-sided impedance push (or twist) of event ``k`` at ``t``, world frame."""
@@ -197,7 +216,7 @@ class Person:
         d.qpos[w.person_pad_qpos_adr] = 0.0
         d.qvel[w.person_pad_dof_adr] = 0.0
         d.ctrl[w.person_actuator_id] = self.grip_onset_pos_W
-        self.capacity_N = 0.0
+        self.capacity_N, self._capacity_in_model_N = 0.0, None
         w.set_grip_capacity(0.0)
         d.eq_active[w.person_grip_eq_id] = 1
         self.grip_axis_W = w.palm_rot_W @ event.unit_direction_B()
@@ -206,6 +225,6 @@ class Person:
         """The person's hand lets go of the object (and rests where it is)."""
         w, d = self.world, self.world.data
         d.eq_active[w.person_grip_eq_id] = 0
-        self.capacity_N = 0.0
+        self.capacity_N, self._capacity_in_model_N = 0.0, None
         w.set_grip_capacity(0.0)
         w.set_person_force_limit(PERSON_FORCE_LIMIT_N)

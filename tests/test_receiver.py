@@ -8,9 +8,9 @@ import pytest
 
 import handover_gym  # noqa: F401  (registers the environment)
 from handover_gym.objects import ObjectSpec
-from handover_gym.person import SLIP_OUT_M
+from handover_gym.person import GRIP_DEMAND_FRACTION, SLIP_OUT_M
 from handover_gym.scenarios import PerturbationEvent, SamplerRanges, Scenario
-from handover_gym.world import PERSON_PAD_MASS_KG
+from handover_gym.world import PERSON_FORCE_LIMIT_N, PERSON_PAD_MASS_KG
 
 ENV_ID = "handover_gym/ShadowHandover-v1"
 ONSET_S = 1.0
@@ -115,6 +115,30 @@ def test_a_grip_that_slides_out_is_lost(env):
     assert outcome["status"] == "drop"
     assert SLIP_OUT_M < max(slips) < 2 * SLIP_OUT_M
     assert not env._session.person.holding
+
+
+def test_the_models_grip_limits_follow_the_capacity_through_two_grips(env):
+    """The person writes the grip's friction and the arm's force limit only when the capacity
+    changes; two instant grips (grip_time 0) of the same capacity, one after the other, must still
+    each get the friction and limit of that capacity, and open grips the free arm's."""
+    grasp = PerturbationEvent("grasp", ONSET_S, 0.5, 1.0, grip_time=0.0, grip_capacity=10.0)
+    pull = PerturbationEvent("pull", ONSET_S + 1.0, 1.0, 4.0, grip_time=0.0, grip_capacity=10.0)
+    scenario = Scenario(ObjectSpec("cube"), (grasp, pull), duration=ONSET_S + 3.0)
+    gripped = []
+
+    def check(e):
+        person, world = e._session.person, e._session.world
+        friction = world.model.dof_frictionloss[world.person_pad_dof_adr]
+        force_limit = world.model.actuator_forcerange[world.person_actuator_id, 1]
+        if person.holding and not person.grip_lost:
+            gripped.append(person.grip.type)
+            assert friction == pytest.approx(10.0 / math.sqrt(3.0))
+            assert force_limit == pytest.approx(GRIP_DEMAND_FRACTION * 10.0 / math.sqrt(3.0))
+        elif not person.holding:
+            assert (friction == 0.0).all() and (force_limit == PERSON_FORCE_LIMIT_N).all()
+
+    play(env, scenario, each_step=check)
+    assert "grasp" in gripped and "pull" in gripped
 
 
 # ---- the scenario's limits: the same for a spec built in Python and one read from JSON ---------------
