@@ -38,40 +38,49 @@ _CONTACT_ROW = 7  # per-contact sensor values: found, force (3: normal, tangenti
 
 
 @numba.njit(cache=True)
-def _sensor_frames_kernel(rows, net_W, rot_E, origin_W, points_E, forces_E, valid):
+def _sensor_frames_kernel(sensordata, contacts_adr, netforce_force_idx, site_xmat, site_xpos, site_ids,
+                          points_E, forces_E, valid):
     """Each skin's contacts in its own BioTac frame (in place into the last three arguments).
 
-    ``rows`` (3, C, 7): MuJoCo's per-contact sensor values (found, force in the contact frame, point
-    in world); ``net_W`` (3, 3): each skin's net force on the object (world).  The net force is
-    shared among a skin's contacts in proportion to their normal forces (exact for the single
-    contact a capsule pad makes on a face); it is turned into the object's force on the skin.
+    Read straight from ``MjData``: skin ``j``'s per-contact sensor values start at
+    ``sensordata[contacts_adr[j]]``, ``_CONTACT_ROW`` per contact (found, force in the contact
+    frame, point in world); its net force on the object (world) is at ``netforce_force_idx[j]``;
+    its BioTac frame E is site ``site_ids[j]`` (rotation in ``site_xmat``, origin in ``site_xpos``).
+    The net force is shared among a skin's contacts in proportion to their normal forces (exact for
+    the single contact a capsule pad makes on a face); it is turned into the object's force on the skin.
     """
     n, n_contacts = valid.shape
     for j in range(n):
+        row0 = contacts_adr[j]
+        rot_E, origin_W = site_xmat[site_ids[j]].reshape(3, 3), site_xpos[site_ids[j]]
         total = 0.0
         for c in range(n_contacts):
-            valid[j, c] = rows[j, c, 0] > 0
+            row = row0 + c * _CONTACT_ROW
+            valid[j, c] = sensordata[row] > 0
             if valid[j, c]:
-                total += rows[j, c, 1]
+                total += sensordata[row + 1]
         for c in range(n_contacts):
-            share = rows[j, c, 1] / max(total, 1e-12) if valid[j, c] else 0.0
+            row = row0 + c * _CONTACT_ROW
+            share = sensordata[row + 1] / max(total, 1e-12) if valid[j, c] else 0.0
             for k in range(3):
                 p = 0.0
                 f = 0.0
                 for i in range(3):
-                    p += (rows[j, c, 4 + i] - origin_W[j, i]) * rot_E[j, i, k]
-                    f += net_W[j, i] * rot_E[j, i, k]
+                    p += (sensordata[row + 4 + i] - origin_W[i]) * rot_E[i, k]
+                    f += sensordata[netforce_force_idx[j, i]] * rot_E[i, k]
                 points_E[j, c, k] = p
                 forces_E[j, c, k] = -share * f
 
 
 @numba.njit(cache=True)
-def _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, rot_E, origin_W, palm_rot_W, pad_point_E,
-                             forces_B, points_W):
+def _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, site_xmat, site_xpos, site_ids, palm_rot_W,
+                             pad_point_E, forces_B, points_W):
     """The finger's force on the object in the palm frame (Algorithm 1, line 2: E -> world -> B) and
     the contact point in world: the λ-weighted electrode centre projected onto the skin, or the pad
-    point where nothing presses (in place into the last two arguments)."""
+    point where nothing presses (in place into the last two arguments).  Finger ``j``'s frame E is
+    site ``site_ids[j]`` of ``MjData`` (see ``_sensor_frames_kernel``)."""
     for j in range(object_on_tip_E.shape[0]):
+        rot_E, origin_W = site_xmat[site_ids[j]].reshape(3, 3), site_xpos[site_ids[j]]
         if weight_sum[j] > 0:
             sx, sy, sz, _, _, _ = project_onto_skin(centre_E[j, 0], centre_E[j, 1], centre_E[j, 2],
                                                     SKIN_RADIUS_M, SKIN_AXIS_X_M[0], SKIN_AXIS_X_M[1])
@@ -79,9 +88,9 @@ def _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, rot_E, origi
             sx, sy, sz = pad_point_E[0], pad_point_E[1], pad_point_E[2]
         finger_on_object_W = np.zeros(3)
         for i in range(3):
-            points_W[j, i] = origin_W[j, i] + rot_E[j, i, 0] * sx + rot_E[j, i, 1] * sy + rot_E[j, i, 2] * sz
-            finger_on_object_W[i] = -(rot_E[j, i, 0] * object_on_tip_E[j, 0] + rot_E[j, i, 1] * object_on_tip_E[j, 1]
-                                      + rot_E[j, i, 2] * object_on_tip_E[j, 2])
+            points_W[j, i] = origin_W[i] + rot_E[i, 0] * sx + rot_E[i, 1] * sy + rot_E[i, 2] * sz
+            finger_on_object_W[i] = -(rot_E[i, 0] * object_on_tip_E[j, 0] + rot_E[i, 1] * object_on_tip_E[j, 1]
+                                      + rot_E[i, 2] * object_on_tip_E[j, 2])
         for k in range(3):
             forces_B[j, k] = (finger_on_object_W[0] * palm_rot_W[0, k] + finger_on_object_W[1] * palm_rot_W[1, k]
                               + finger_on_object_W[2] * palm_rot_W[2, k])
@@ -131,12 +140,11 @@ class BioTacForceSource:
         self.last_reading: BioTacReading | None = None
         self.last_force_E = np.zeros((3, 3))  # force of the object on each fingertip, frame E (sensor's sign)
         self.last_estimate: ContactEstimate | None = None
-        self._rows_idx: np.ndarray | None = None
+        self._contacts_adr: np.ndarray | None = None
 
     def reset(self, world: World, rng: np.random.Generator) -> None:
         """New per-episode sensor state from ``rng``, then the tare at rest (paper Sec. III)."""
-        adr = np.array([f.contacts_adr for f in world.fingers])
-        self._rows_idx = adr[:, None] + np.arange(CONTACTS_PER_SKIN * _CONTACT_ROW)
+        self._contacts_adr = np.array([f.contacts_adr for f in world.fingers])
         self._net_idx = world.netforce_force_idx
         self._site_ids = np.array([f.biotac_site_id for f in world.fingers])
         self.sensors.reset(rng)
@@ -145,31 +153,23 @@ class BioTacForceSource:
     def contacts_E(self, world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each skin's contacts in its own BioTac frame: points (3, C, 3) m, forces of the object on
         the skin (3, C, 3) N, validity (3, C) (see ``_sensor_frames_kernel``)."""
-        return self._contacts_E(world, *self._sensor_poses_W(world))
-
-    def _sensor_poses_W(self, world: World) -> tuple[np.ndarray, np.ndarray]:
-        """(rotations (3, 3, 3), origins (3, 3)) of the three BioTac frames in world."""
-        return world.data.site_xmat[self._site_ids].reshape(3, 3, 3), world.data.site_xpos[self._site_ids]
-
-    def _contacts_E(self, world: World, rot_E: np.ndarray, origin_W: np.ndarray):
-        sd = world.data.sensordata
-        rows = sd[self._rows_idx].reshape(3, CONTACTS_PER_SKIN, _CONTACT_ROW)
+        d = world.data
         points_E, forces_E = np.empty((3, CONTACTS_PER_SKIN, 3)), np.empty((3, CONTACTS_PER_SKIN, 3))
         valid = np.empty((3, CONTACTS_PER_SKIN), dtype=np.bool_)
-        _sensor_frames_kernel(rows, sd[self._net_idx], rot_E, origin_W, points_E, forces_E, valid)
+        _sensor_frames_kernel(d.sensordata, self._contacts_adr, self._net_idx, d.site_xmat, d.site_xpos,
+                              self._site_ids, points_E, forces_E, valid)
         return points_E, forces_E, valid
 
     def measure(self, world: World) -> ContactEstimate:
-        rot_E, origin_W = self._sensor_poses_W(world)  # gathered once per sample, used twice
-        reading = self.sensors.sample_unchecked(*self._contacts_E(world, rot_E, origin_W))
+        reading = self.sensors.sample_unchecked(*self.contacts_E(world))
         pdc_delta, electrode_delta = self.sensors.tared(reading)
         object_on_tip_E, centre_E, weight_sum = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
         p = self.params
         _estimate_kernel(pdc_delta, electrode_delta, p.e_m_counts, p.pdc_pa_per_count, ELECTRODE_DISC_AREA_M2,
                          ELECTRODE_NORMAL_E, ELECTRODE_POS_E, object_on_tip_E, centre_E, weight_sum)
         forces_B, points_W = np.empty((3, 3)), np.empty((3, 3))
-        _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, rot_E, origin_W, world.palm_rot_W,
-                                 PAD_POINT_E, forces_B, points_W)
+        _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, world.data.site_xmat, world.data.site_xpos,
+                                 self._site_ids, world.palm_rot_W, PAD_POINT_E, forces_B, points_W)
         self.last_reading, self.last_force_E = reading, object_on_tip_E
         self.last_estimate = ContactEstimate(forces_B, points_W)
         return self.last_estimate
