@@ -102,7 +102,7 @@ class Person:
         self.pushes = tuple(e for e in self.events if not e.is_grip)
         self.grips = tuple(e for e in self.events if e.is_grip)
         # (start, end) of each, computed once: ``apply`` tests them at every sample
-        self._push_windows = tuple((k, e, e.start, e.end) for k, e in enumerate(self.pushes))
+        self._push_windows = tuple((k, e, e.start, e.end, e.is_torque) for k, e in enumerate(self.pushes))
         self._grip_windows = tuple((e.start, e.end, e) for e in self.grips)
         self.weight_N = world.object_spec.mass * GRAVITY_M_PER_S2
         # event index -> object position and orientation at the push's onset, push axis (world)
@@ -155,9 +155,9 @@ class Person:
         """Set the person's forces (and, during a grip, the hand's set-point and capacity) for ``t``."""
         w, d = self.world, self.world.data
         wrench_W = None
-        for k, event, start, end in self._push_windows:
+        for k, event, start, end, is_torque in self._push_windows:
             if start <= t < end:
-                push_W = self._push_wrench_W(k, event, t)
+                push_W = self._push_wrench_W(k, event, is_torque, t)
                 wrench_W = push_W if wrench_W is None else wrench_W + push_W
         w.object_wrench_W[:] = 0.0 if wrench_W is None else wrench_W
         event = self.grip_event_at(t)
@@ -183,18 +183,18 @@ class Person:
         _grip_setpoint_kernel(self.grip_onset_pos_W, event.level(t), self.grip_axis_W, is_pull, lift_N, d.ctrl,
                               w.person_actuator_id)
 
-    def _push_wrench_W(self, k: int, event: PerturbationEvent, t: float) -> np.ndarray:
-        """The one-sided impedance push (or twist) of event ``k`` at ``t``, world frame."""
+    def _push_wrench_W(self, k: int, event: PerturbationEvent, is_torque: bool, t: float) -> np.ndarray:
+        """The one-sided impedance push (or twist, ``is_torque``) of event ``k`` at ``t``, world frame."""
         w, d = self.world, self.world.data
         body = w.object_body_id
         if k not in self.push_onset_pose:
             axis_W = w.palm_rot_W @ event.unit_direction_B()
-            self.push_onset_pose[k] = (d.xpos[body].copy(), d.xmat[body].reshape(3, 3).copy(), axis_W)
+            self.push_onset_pose[k] = (d.xpos[body].copy(), w.object_rot_W.copy(), axis_W)
         pos_onset, rot_onset, axis_W = self.push_onset_pose[k]
-        vel = d.qvel[w.object_dof_adr:w.object_dof_adr + 6]  # free joint: linear (world), angular (local)
+        vel = w.object_vel
         wrench_W = np.zeros(6)
-        if event.is_torque:
-            rot_now = d.xmat[body].reshape(3, 3)
+        if is_torque:
+            rot_now = w.object_rot_W
             angle = _rotation_angle_about(axis_W, rot_now, rot_onset)
             rate = float(axis_W @ (rot_now @ vel[3:]))
             twist = event.level(t) - PERSON_ROT_STIFFNESS_NM_PER_RAD * angle - PERSON_ROT_DAMPING_NMS_PER_RAD * rate

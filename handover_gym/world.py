@@ -257,6 +257,9 @@ class World:
         self._qacc = self.data.qacc
         self._palm_rot_W = self.data.xmat[self.palm_body_id].reshape(3, 3)
         self._palm_pos_W = self.data.xpos[self.palm_body_id]
+        self._object_pos_W = self.data.xpos[self.object_body_id]
+        self.object_rot_W = self.data.xmat[self.object_body_id].reshape(3, 3)  # object frame to world
+        self.object_vel = self.data.qvel[self.object_dof_adr:self.object_dof_adr + 6]  # free joint: linear (world), angular (local)
         self.object_wrench_W = self.data.xfrc_applied[self.object_body_id]  # (6,): force, torque at its centre
         self._dof_frictionloss = m.dof_frictionloss
         self._actuator_forcerange = m.actuator_forcerange
@@ -416,7 +419,7 @@ class World:
         return -d.efc_force[rows].copy()
 
     def object_pos_B(self) -> np.ndarray:
-        return self.palm_rot_W.T @ (self.data.xpos[self.object_body_id] - self.palm_pos_W)
+        return self._palm_rot_W.T @ (self._object_pos_W - self._palm_pos_W)
 
     def finger_qpos(self) -> np.ndarray:
         return self.data.qpos[self.finger_qpos_adr]
