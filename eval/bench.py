@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eval.bench_scale import run_scale_bench, vector_steps_per_s
+from eval.bench_scale import run_scale_bench
 from eval.bench_train import run_train_bench
 from handover_gym.observations import DEVIATION_E, FEATURES_DIM, LOAD_CHANGE
 from handover_gym.scenarios import PerturbationEvent
@@ -155,13 +155,10 @@ def run_env_bench(seed: int = 0) -> dict:
       grasp bank prefilled for every object the sampler draws;
     - ``env_over_physics``: ``mj_step`` time inside those steps over their wall time (one run);
     - ``reset_ms``: a reset with the grasp bank warm; ``reset_cold_ms``: the first reset of an
-      object, when the bank closes its grasps; ``episode_ms``: the steps of one 4 s episode;
-    - ``vec2_speedup``: two ``AsyncVectorEnv`` worker processes over one (same env, one object so
-      that the workers' banks are warm), and ``vec1_over_inprocess``: one worker process over the
-      same env stepped in this process — the cost of the vector env's inter-process round trip.
-    """
-    import gymnasium as gym
+      object, when the bank closes its grasps; ``episode_ms``: the steps of one 4 s episode.
 
+    The vector envs' figures are ``bench_scale``'s (each rate measured once).
+    """
     from handover_gym.env import ShadowHandoverEnv
     from handover_gym.scenarios import paper_protocol
 
@@ -187,24 +184,10 @@ def run_env_bench(seed: int = 0) -> dict:
     elapsed = time.perf_counter() - start
     physics_s = sum(s.world.physics_time_s for s in sessions) - physics_before
     env.close()
-
-    def async_rate(n: int) -> float:
-        envs = gym.make_vec("handover_gym/ShadowHandover-v1", num_envs=n, vectorization_mode="async",
-                            object={"shape": "cube"})
-        return vector_steps_per_s(envs)
-
-    def inprocess_rate() -> float:
-        envs = gym.make_vec("handover_gym/ShadowHandover-v1", num_envs=1, vectorization_mode="sync",
-                            object={"shape": "cube"})
-        return vector_steps_per_s(envs)
-
-    one_worker = async_rate(1)
     return {
         "env_steps_per_s": ENV_STEPS / elapsed,
         "env_over_physics": physics_s / elapsed,
         "reset_ms": 1e3 * reset_s,
         "reset_cold_ms": 1e3 * reset_cold_s,
         "episode_ms": 1e3 * elapsed / ENV_STEPS * 400,
-        "vec2_speedup": async_rate(2) / one_worker,
-        "vec1_over_inprocess": one_worker / inprocess_rate(),
     }

@@ -6,6 +6,8 @@ object (a cube, so every process's grasp bank is warm after its first reset):
 - ``inprocess_steps_per_s``: one env stepped in this process;
 - ``async2_over_inprocess``: Gymnasium's ``AsyncVectorEnv`` (one env per process, a pipe round
   trip per env per step) with 2 workers, over the in-process rate — the figure before batching;
+  ``vec1_over_inprocess``: the same with 1 worker (the round trip's cost), and ``vec2_speedup``:
+  2 of its workers over 1;
 - ``batched2_over_inprocess``: ``handover_gym.vector.BatchedVectorEnv`` with 2 workers of
   ``ENVS_PER_WORKER`` envs each (one message per worker per step), over the in-process rate
   (goal >= 1.8 on 2 cores);
@@ -81,6 +83,7 @@ def run_scale_bench() -> dict:
     import gymnasium as gym
 
     inprocess = _inprocess_rate()
+    async1 = vector_steps_per_s(gym.make_vec(ENV_ID, num_envs=1, vectorization_mode="async", object=OBJECT))
     async2 = vector_steps_per_s(gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT))
     fn = make_env_fn(ENV_ID, object=OBJECT)
     batched2 = vector_steps_per_s(BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2))
@@ -88,6 +91,8 @@ def run_scale_bench() -> dict:
     figures = {
         "inprocess_steps_per_s": inprocess,
         "async2_over_inprocess": async2 / inprocess,
+        "vec1_over_inprocess": async1 / inprocess,
+        "vec2_speedup": async2 / async1,
         "batched2_steps_per_s": batched2,
         "batched2_over_inprocess": batched2 / inprocess,
         "batched_per_worker_over_inprocess": batched1 / inprocess,
