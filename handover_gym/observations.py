@@ -82,6 +82,19 @@ def _features_kernel(forces_window, reference_E, scale, out):
         out[_DEVIATION_E0 + k] = (reference_E[k] - total / w) / scale
 
 
+@numba.njit(cache=True)
+def _push_kernel(forces_window, forces_B, forces_E):
+    """Shift the window (w, 18) one sample older and put ᴮf (3, 3), ᴱf (3, 3) in its last row."""
+    w = forces_window.shape[0]
+    for t in range(w - 1):
+        for k in range(18):
+            forces_window[t, k] = forces_window[t + 1, k]
+    for j in range(3):
+        for i in range(3):
+            forces_window[w - 1, 3 * j + i] = forces_B[j, i]
+            forces_window[w - 1, 9 + 3 * j + i] = forces_E[j, i]
+
+
 class ObservationBuilder:
     """Keeps the window of force samples and turns it into the chosen observation."""
 
@@ -102,9 +115,7 @@ class ObservationBuilder:
             self.raw_window[:] = raw
 
     def push(self, forces_B: np.ndarray, forces_E: np.ndarray, raw: np.ndarray | None) -> None:
-        self.forces_window[:-1] = self.forces_window[1:]
-        self.forces_window[-1, :9] = forces_B.ravel()
-        self.forces_window[-1, 9:] = forces_E.ravel()
+        _push_kernel(self.forces_window, forces_B, forces_E)
         if raw is not None:
             self.raw_window[:-1] = self.raw_window[1:]
             self.raw_window[-1] = raw

@@ -101,7 +101,8 @@ class Person:
         self.pull = next((e for e in self.events if e.is_pull), None)
         self.pushes = tuple(e for e in self.events if not e.is_grip)
         self.grips = tuple(e for e in self.events if e.is_grip)
-        # (start, end) of each, computed once: ``apply`` tests them at every sample
+        # (start, end) of each, computed once: ``apply`` and ``active_events`` test them at every sample
+        self._event_windows = tuple((e.start, e.end, e) for e in self.events)
         self._push_windows = tuple((k, e, e.start, e.end, e.is_torque) for k, e in enumerate(self.pushes))
         self._grip_windows = tuple((e.start, e.end, e) for e in self.grips)
         self.weight_N = world.object_spec.mass * GRAVITY_M_PER_S2
@@ -143,7 +144,7 @@ class Person:
 
     def active_events(self, t: float) -> list[PerturbationEvent]:
         """Events in progress at ``t`` (a pull stays in progress from its onset on)."""
-        return [e for e in self.events if e.start <= t < e.end]
+        return [e for start, end, e in self._event_windows if start <= t < end]
 
     def grip_event_at(self, t: float) -> PerturbationEvent | None:
         for start, end, event in self._grip_windows:
