@@ -258,11 +258,11 @@ class ShadowHandoverEnv(gym.Env):
             info = self._info()
             info["truncation_reason"] = err.reason
             return self.observations.observation(), 0.0, False, True, info
-        truth = session.sample
-        tracker.update(session.time_s, truth.peak_force_N, -float(truth.offset_B[2]), truth.displacement_m,
+        truth, t = session.sample, session.time_s
+        tracker.update(t, truth.peak_force_N, -float(truth.offset_B[2]), truth.displacement_m,
                        truth.touching, truth.person_holding)
         self.observations.push(*self._sample(session.last_estimate))
-        info = self._info()
+        info = self._info(t)
         terminated = tracker.status is not None
         reward = 0.0
         if terminated:
@@ -386,9 +386,10 @@ class ShadowHandoverEnv(gym.Env):
             forces_E = (forces_W[:, None, :] @ rot_E)[:, 0, :]
         return estimate.forces_B, forces_E, raw
 
-    def _info(self) -> dict:
+    def _info(self, t: float | None = None) -> dict:
+        """The step's ground truth (see Info above) at ``t``, the session's time unless given."""
         session = self._session
-        t = session.time_s
+        t = session.time_s if t is None else t
         return {
             "time_s": t,
             "active_events": [e.type for e in session.person.active_events(t)],
