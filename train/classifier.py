@@ -148,7 +148,8 @@ class ClassifierPolicy:
         path.parent.mkdir(parents=True, exist_ok=True)
         torch.save(self.net.state_dict(), path)
         meta = {"inputs": int(self.mean.shape[0]), "hidden": HIDDEN, "frames": self.frames,
-                "threshold": self.threshold, "confirm": self.confirm, "mean": self.mean.tolist(), "std": self.std.tolist(), **extra}
+                "threshold": self.threshold, "confirm": self.confirm, "mean": self.mean.tolist(),
+                "std": self.std.tolist(), **extra}
         path.with_suffix(".json").write_text(json.dumps(meta, indent=1) + "\n")
 
     @classmethod
