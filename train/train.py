@@ -39,7 +39,10 @@ train.json          the config, the seed, the steps, wall time, training env ste
   untrained policy survives 200 steps with P = 0.37 and releases in the next 125 with P = 0.47 (on
   v0 that learned; on v1 it never released in 60k steps); the configs' p = 0.02 survives 200 steps
   with P = 0.018 but tries a release in most pulls that start early, with entropy (PPO) or ε (DQN)
-  keeping it trying.
+  keeping it trying.  A constant per-step hazard puts nearly every exploratory release in the first
+  1/p steps; DQN's ``exploration: release-time`` (``train.exploration``, off-policy, so the
+  behaviour may differ from the greedy policy) instead draws one release step per episode
+  uniformly over the first 8 s, so every phase of a pull is tried about equally often.
 * **Model selection on validation only**: every ``eval_freq`` steps the deterministic policy plays
   the first ``eval_episodes`` scenarios of the ``validation`` suite (``train.selection``, which
   refuses any other suite); the best is kept as ``best.zip``.
@@ -50,24 +53,32 @@ train.json          the config, the seed, the steps, wall time, training env ste
 
 ## What the runs found on v1 (success on the first 40 validation episodes; ``never`` scores 0.275)
 
-Shipped configs, 100k env steps per seed, seeds 0-2, 8 envs on 2 workers of the batched vector env:
+100k env steps per seed, seeds 0-2, 8 envs on 2 workers of the batched vector env:
 
-* PPO (``release_prior`` 0.02, ``ent_coef`` 0.01): best 0.300 / 0.300 / 0.275.  It stays at
-  ``never``'s 0.275 until 50k-100k steps, then releases in one more pull of the 40.  With the
-  v0 settings (p = 0.005, no entropy) a 60k-step pilot never released at all.
-* DQN (ε 0.05 → 0.01, ``release_q_offset`` 0.3): best 0.300 / 0.300 / 0.450; seed 2 peaked at
-  40k-50k (0.425, 0.450) and fell back to 0.275-0.375; a v0-settings pilot never released in 50k.
-* The supervised classifier (300 rollouts, threshold 0.999 chosen on the same slice): 0.825.
+* PPO (``ppo.yml``: ``release_prior`` 0.02, ``ent_coef`` 0.01): best 0.300 / 0.300 / 0.275.  It
+  stays at ``never``'s 0.275 until 50k-100k steps, then releases in one more pull of the 40.  With
+  the v0 settings (p = 0.005, no entropy) a 60k-step pilot never released at all.
+* RecurrentPPO (``recurrent_ppo.yml``, PPO's exploration): 0.275 at every evaluation of every
+  seed -- it never released.  On-policy, the release prior is the only exploration: at p = 0.02
+  per step an episode survives to a pull (median onset 390 steps) with P ~ 4e-4, and the first
+  updates push p lower still.
+* DQN with epsilon-greedy (``dqn.yml``: eps 0.05 -> 0.01, ``release_q_offset`` 0.3): best 0.300 /
+  0.300 / 0.450; a v0-settings pilot never released in 50k.
+* DQN with release-time exploration (``dqn_release_time.yml``, ``train.exploration``: one release
+  per episode at a uniform step of the first 8 s): best 0.525 / 0.475 / 0.350, the best RL agent;
+  the curves climb from 20k steps but swing by 0.1-0.2 between evaluations (40 episodes, one
+  target network update every 2000 steps).  It is what ships as ``dqn``.
+* The supervised classifier (300 rollouts): 0.825 at threshold 0.999 on the same slice; its rule
+  (threshold, consecutive samples) is chosen on the first 100 validation episodes (``train.classifier``).
   The observation holds the information; the RL agents, at 100k steps and one terminal reward, do
-  not find it: the releases that pay (a pull whose grip already carries the object) are a few
-  steps of a few episodes, and everything else a release can do costs as much as a miss.
-* RecurrentPPO was not trained on v1 (the session's compute went to PPO's and DQN's seeds); on v0
-  it never released in 60k steps.
+  not find most of it: the releases that pay (a pull whose grip already carries the object) are a
+  few steps of a few episodes, and everything else a release can do costs as much as a miss.
 
-Cost on the shared 2-core machine (another run and the test suite alongside): PPO 340-690 env
-steps/s of training, DQN 200-390, with 86-88 % (PPO) and 82-84 % (DQN) of the non-evaluation wall
-time in rollouts; the validation evaluations (40 episodes every 10k steps, in the training
-process) took 55-80 % of each run's wall time.
+Cost on the shared 2-core machine (other runs, tests or evaluations alongside): PPO 340-690 env
+steps/s of training, RecurrentPPO 180-370 (rollouts 39-42 % of the non-evaluation time: the LSTM's
+updates are the rest), DQN 200-520 (rollouts 76-84 %); the validation evaluations (40 episodes
+every 10k steps, serial in the training process, the env workers idle) took 55-80 % of each run's
+wall time -- the first thing to move into the batched env.  Every run took 11-29 minutes.
 """
 
 from __future__ import annotations
