@@ -10,13 +10,18 @@ all policies face the same episodes and the comparison is **paired**:
   exact, as the discordant counts here are often below 25);
 * false releases broken down by the event type in progress at the release (from the record's
   scenario and release time; "none" when the person was doing nothing);
+* the distance to the issue's targets (false release <= 1 %, drop <= 1 %, missed <= 2 % of pulls
+  on ``test``, twice those on ``holdout-objects``);
 * the trade-off figure (false release against missed handover on ``SWEEP_SUITE``): each rule's and
-  GMM's threshold sweep (``NAME@VALUE``) as a curve, each other policy as a point;
+  GMM's threshold sweep (``NAME@VALUE``) as a curve, each other policy as a point, all on the
+  same first ``figure_episodes`` episodes;
 * with ``--runs``: learning curves of every seed (PNG) and the across-seed interquartile mean of
-  each seed's ``best.zip`` on ``SEED_SUITE`` with stratified-bootstrap intervals (``rliable``);
+  each seed's ``best.zip`` on the first ``figure_episodes`` of ``SEED_SUITE`` with
+  stratified-bootstrap intervals (``rliable``);
 * ``DIR/comparison.md`` (the report) and ``DIR/comparison.json`` (every figure in it).
 
-Suites that do not exist in this version are skipped, and the report says so.
+Suites that do not exist in this version are skipped, and the report says so.  Each suite's
+directory may be grown: a later call with more policies plays only theirs (``eval.harness``).
 """
 
 from __future__ import annotations
