@@ -99,7 +99,12 @@ def load_model(algo: str, path: Path | str):
 
 
 def make_agent(name: str):
-    """A learned release policy by name: ``AGENT`` (shipped) or ``AGENT:PATH``."""
+    """A learned release policy by name: ``AGENT`` (shipped) or ``AGENT:PATH``.
+
+    Sets torch to one intra-op thread: a policy acts on one observation at a time, and more
+    threads only contend with the env (and the harness's other workers) for the cores -- on 2 cores
+    a RecurrentPPO step took 7 ms with torch's default 2 threads and 1 ms with one (measured)."""
+    torch.set_num_threads(1)
     base, sep, path = name.partition(":")
     if base not in AGENTS or (sep and not path):
         raise ValueError(f"agent must be one of {AGENTS}, optionally AGENT:PATH, got {name!r}")
