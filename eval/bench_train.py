@@ -40,9 +40,8 @@ def _make_env(hyperparams: dict, seed: int):
 def run_train_bench(seed: int = 0) -> dict:
     """The figures of the module docstring."""
     import torch
-    from stable_baselines3.common.callbacks import BaseCallback
 
-    from train.train import build_model, load_config
+    from train.train import build_model, load_config, rollout_timer
 
     torch.set_num_threads(1)  # as train.train: one core for the env workers' physics, one for the learner
     hyperparams, settings = load_config("ppo")
@@ -54,23 +53,9 @@ def run_train_bench(seed: int = 0) -> dict:
     vector_rate = TRAIN_STEPS / (time.perf_counter() - start)
     env.close()
 
-    class RolloutClock(BaseCallback):
-        def __init__(self):
-            super().__init__()
-            self.rollout_s = 0.0
-
-        def _on_rollout_start(self) -> None:
-            self.started = time.perf_counter()
-
-        def _on_rollout_end(self) -> None:
-            self.rollout_s += time.perf_counter() - self.started
-
-        def _on_step(self) -> bool:
-            return True
-
     env = _make_env(hyperparams, seed)
     model = build_model("ppo", hyperparams, settings, env, seed)
-    clock = RolloutClock()
+    clock = rollout_timer()
     start = time.perf_counter()
     model.learn(TRAIN_STEPS, callback=clock)
     wall_s = time.perf_counter() - start

@@ -222,6 +222,28 @@ def save_checkpoint(model, algo: str, out: Path) -> Path:
     return path
 
 
+def rollout_timer():
+    """An SB3 callback whose ``rollout_s`` sums the wall time spent collecting rollouts (env
+    stepping and the policy's forward pass)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class RolloutTimer(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.rollout_s, self._started = 0.0, None
+
+        def _on_rollout_start(self) -> None:
+            self._started = time.perf_counter()
+
+        def _on_rollout_end(self) -> None:
+            self.rollout_s += time.perf_counter() - self._started
+
+        def _on_step(self) -> bool:
+            return True
+
+    return RolloutTimer()
+
+
 def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict):
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -256,22 +278,6 @@ def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict):
             with (out / LOG_FILE).open("a") as f:
                 f.write(json.dumps(entry) + "\n")
 
-    class RolloutTimer(BaseCallback):
-        """Wall time spent collecting rollouts (env stepping and the policy's forward pass)."""
-
-        def __init__(self):
-            super().__init__()
-            self.rollout_s, self._started = 0.0, None
-
-        def _on_rollout_start(self) -> None:
-            self._started = time.perf_counter()
-
-        def _on_rollout_end(self) -> None:
-            self.rollout_s += time.perf_counter() - self._started
-
-        def _on_step(self) -> bool:
-            return True
-
     class Checkpointer(BaseCallback):
         """Every ``checkpoint_freq`` env steps: ``save_checkpoint``."""
 
@@ -285,7 +291,7 @@ def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict):
                 self.next_save = (self.num_timesteps // settings["checkpoint_freq"] + 1) * settings["checkpoint_freq"]
             return True
 
-    return ValidationCallback(), RolloutTimer(), Checkpointer()
+    return ValidationCallback(), rollout_timer(), Checkpointer()
 
 
 def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path | None = None) -> dict:
