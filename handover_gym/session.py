@@ -13,7 +13,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from handover_gym.control import EffortController, PositionController, set_torque_mode
@@ -29,23 +28,6 @@ CONTROL_PERIOD_S = 0.01  # one BioTac sample (about 100 Hz on the real sensor)
 # Opening after a release: each fingertip pulled back along its holding force with 1 N, about the
 # grasp's own force, so the fingers clear the object within a few tens of milliseconds.
 OPEN_FORCE_N = 1.0
-
-
-@numba.njit(cache=True)
-def _skin_truth_kernel(sensordata, netforce_force_idx, netforce_found_idx) -> tuple[float, int]:
-    """(largest squared norm of the three skins' true net forces (N²), how many skins touch
-    something), from the ``netforce`` sensors: one pass instead of five numpy calls per sample."""
-    peak_sq = 0.0
-    touching = 0
-    for j in range(netforce_force_idx.shape[0]):
-        x, y, z = (sensordata[netforce_force_idx[j, 0]], sensordata[netforce_force_idx[j, 1]],
-                   sensordata[netforce_force_idx[j, 2]])
-        norm_sq = x * x + y * y + z * z
-        if j == 0 or norm_sq > peak_sq:
-            peak_sq = norm_sq
-        if sensordata[netforce_found_idx[j]] > 0:
-            touching += 1
-    return peak_sq, touching
 
 
 @dataclass
@@ -152,9 +134,8 @@ class GraspSession:
 
     def _bookkeep(self) -> None:
         world, stats, sample = self.world, self.stats, self.sample
-        peak_sq, touching = _skin_truth_kernel(world.data.sensordata, world.netforce_force_idx,
-                                               world.netforce_found_idx)
-        sample.peak_force_N = peak = math.sqrt(peak_sq)
+        peak, touching = world.peak_force_and_touching()
+        sample.peak_force_N = peak
         if peak > stats.peak_force_N:
             stats.peak_force_N = peak
         sample.offset_B = offset = world.object_pos_B() - self.settled_object_pos_B

@@ -109,6 +109,23 @@ def _step_trouble(warning_number, watched, seen_counts, qacc) -> int:
     return _STEP_OK
 
 
+@numba.njit(cache=True)
+def _skin_truth_kernel(sensordata, netforce_force_idx, netforce_found_idx) -> tuple[float, int]:
+    """(largest squared norm of the three skins' true net forces (N²), how many skins touch
+    something), from the ``netforce`` sensors: one pass instead of five numpy calls per sample."""
+    peak_sq = 0.0
+    touching = 0
+    for j in range(netforce_force_idx.shape[0]):
+        x, y, z = (sensordata[netforce_force_idx[j, 0]], sensordata[netforce_force_idx[j, 1]],
+                   sensordata[netforce_force_idx[j, 2]])
+        norm_sq = x * x + y * y + z * z
+        if j == 0 or norm_sq > peak_sq:
+            peak_sq = norm_sq
+        if sensordata[netforce_found_idx[j]] > 0:
+            touching += 1
+    return peak_sq, touching
+
+
 @dataclass(frozen=True)
 class FingerIndex:
     """Where finger j's quantities live in the model (actuated joints only)."""
@@ -265,7 +282,7 @@ class World:
         self._actuator_forcerange = m.actuator_forcerange
         # Gather indices into sensordata / site arrays, so each reading is one numpy operation.
         netforce_adr = np.array([f.netforce_adr for f in self.fingers])
-        self.netforce_found_idx = netforce_adr
+        self._netforce_found_idx = netforce_adr
         self.netforce_force_idx = netforce_adr[:, None] + np.arange(1, 4)
         self._netforce_pos_idx = netforce_adr[:, None] + np.arange(4, 7)
         self.biotac_site_ids = np.array([f.biotac_site_id for f in self.fingers])
@@ -361,7 +378,7 @@ class World:
     def contact_points_W(self) -> np.ndarray:
         """(3, 3): force-weighted contact point on each skin (world, m); pad centre when untouched."""
         sd = self.data.sensordata
-        touching = sd[self.netforce_found_idx] > 0
+        touching = sd[self._netforce_found_idx] > 0
         if touching.all():
             return sd[self._netforce_pos_idx]
         return np.where(touching[:, None], sd[self._netforce_pos_idx], self.pad_points_W())
@@ -371,9 +388,16 @@ class World:
         ids = self.biotac_site_ids
         return self.data.site_xpos[ids] + self.data.site_xmat[ids].reshape(3, 3, 3) @ PAD_POINT_E
 
+    def peak_force_and_touching(self) -> tuple[float, int]:
+        """(largest net force of the three skins (N; ground truth), how many skins touch
+        something): ``contact_forces_W``'s largest norm and ``touching``'s count in one pass."""
+        peak_sq, touching = _skin_truth_kernel(self.data.sensordata, self.netforce_force_idx,
+                                               self._netforce_found_idx)
+        return math.sqrt(peak_sq), touching
+
     def touching(self) -> np.ndarray:
         """(3,) bool: which skins touch something."""
-        return self.data.sensordata[self.netforce_found_idx] > 0
+        return self.data.sensordata[self._netforce_found_idx] > 0
 
     def finger_jacobians_B(self, points_W: np.ndarray) -> list[np.ndarray]:
         """J_j(q_j) (3, n_j) of each finger's skin point ``points_W[j]`` w.r.t. its actuated joints,
