@@ -52,9 +52,9 @@ SWEEPS = {"threshold": (0.4, 0.6, 0.8, 1.0, 1.3), "load-share": (0.3, 0.45, 0.6,
           "gmm-bayes": (0.5, 0.8, 0.9, 0.97, 0.995)}
 SEED_SUITE = "test"
 POINT_MARKERS = "osD^vP*X<>"
-# the issue's bounds (%), on test; twice these on holdout-objects
+# the issue's bounds (%), on test; twice these on holdout-objects (suite: factor on the bounds)
 TARGETS_PERCENT = {"false_release_rate": 1.0, "drop_rate": 1.0, "missed_handover_rate": 2.0}
-TARGET_SUITES = ("test", "holdout-objects")
+TARGET_SUITES = {"test": 1, "holdout-objects": 2}
 ALL_SUITES = "*"  # the key of an episodes cap that applies to every suite not named
 
 
@@ -173,7 +173,7 @@ def suite_table(suite: str, summary: dict, tests: dict) -> list[str]:
 def distance_to_targets(summaries: dict, policies: list[str]) -> dict:
     """Per policy and target suite: each targeted rate (%), its bound (%), and whether it is met."""
     table = {}
-    for suite, factor in zip(TARGET_SUITES, (1, 2)):
+    for suite, factor in TARGET_SUITES.items():
         if suite not in summaries:
             continue
         for name in policies:
@@ -186,17 +186,17 @@ def distance_to_targets(summaries: dict, policies: list[str]) -> dict:
 
 
 def target_table(targets: dict) -> list[str]:
-    suites = [s for s in TARGET_SUITES if any(s in t for t in targets.values())]
-    header = ["policy"] + [f"{suite}: {key.removesuffix('_rate').replace('_', ' ')} % (≤ {bound})"
-                           for suite, factor in zip(TARGET_SUITES, (1, 2)) if suite in suites
-                           for key, bound in ((k, factor * b) for k, b in TARGETS_PERCENT.items())]
+    first = next(iter(targets.values()))  # every policy has the same suites and bounds
+    header = ["policy"] + [f"{suite}: {key.removesuffix('_rate').replace('_', ' ')} % (≤ {v['bound']:g})"
+                           for suite, rates in first.items() for key, v in rates.items()]
+    base, doubled = TARGET_SUITES
     lines = ["## Distance to the targets", "",
              "The issue's bounds: false release ≤ 1 %, drop ≤ 1 %, missed handover ≤ 2 % of pulls on "
-             f"{TARGET_SUITES[0]}, twice those on {TARGET_SUITES[1]}; **bold** where met.", "",
+             f"{base}, twice those on {doubled}; **bold** where met.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, per_suite in targets.items():
         cells = [name] + [(f"**{v['rate']:.1f}**" if v["met"] else f"{v['rate']:.1f}")
-                          for suite in suites for v in per_suite[suite].values()]
+                          for rates in per_suite.values() for v in rates.values()]
         lines.append("| " + " | ".join(cells) + " |")
     return lines + [""]
 
@@ -301,7 +301,7 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
         lines += ["False releases by the event in progress at the release: " + "; ".join(
             f"{n}: {b or '—'}" for n, b in result["false_release_by_event"][suite].items()), "",
                   "Drops by cause: " + "; ".join(f"{n}: {c or '—'}" for n, c in result["drop_causes"][suite].items()), ""]
-    if TARGET_SUITES[0] in present:
+    if next(iter(TARGET_SUITES)) in present:
         result["targets"] = targets = distance_to_targets(result["summaries"], policies)
         lines += target_table(targets)
     if sweep and SWEEP_SUITE in present:
