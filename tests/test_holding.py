@@ -38,3 +38,22 @@ def test_without_the_joint_stiffness_a_push_leaves_the_object_creeping(cube_sess
     cube_session.effort.posture_stiffness = 0.6
     assert displacements[0.0] > 3 * displacements[0.6]
     assert displacements[0.0] > 0.02
+
+
+def test_peak_force_and_touching_read_the_skins_as_the_world_reports_them(rng):
+    """The bookkeeping's one-pass kernel equals contact_forces_W's largest norm and touching's
+    count, in a grasp under a push and on readings set by hand."""
+    session = GraspSession(ObjectSpec(shape="cube"))
+    session.reset(rng, (PerturbationEvent("push", start=0.05, duration=0.3, magnitude=2.0),))
+    for _ in range(30):
+        session.step()
+        norms = np.linalg.norm(session.world.contact_forces_W(), axis=1)
+        peak, touching = session.world.peak_force_and_touching()
+        assert peak == pytest.approx(norms.max(), rel=1e-12, abs=1e-12)
+        assert touching == int(np.count_nonzero(session.world.touching()))
+    world = session.world  # in the grasp the thumb always presses hardest: readings set by hand too
+    world.data.sensordata[:] = 0.0
+    assert world.peak_force_and_touching() == (0.0, 0)
+    world.data.sensordata[world.netforce_force_idx] = [[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, -3.0]]
+    world.data.sensordata[world._netforce_found_idx] = [1.0, 0.0, 1.0]
+    assert world.peak_force_and_touching() == (3.0, 2)
