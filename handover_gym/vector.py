@@ -6,10 +6,19 @@ round trip (about 200 µs here) per env per step — as much as the env step its
 steps its whole block, and the observations, rewards and flags go back through shared memory, so
 the round trip is paid once per worker per batch (the design of EnvPool and PufferLib).
 
+After each answer a worker polls its pipe for up to ``poll_s`` (default ``POLL_S``, 1 ms) before it
+blocks.  On this machine's VM a process that blocks lets its vCPU halt, and waking it again costs
+about 100 µs — twice per batch, once each way, on the critical path.  A stepping loop's next
+message comes well within a millisecond (the main process gathers the other worker, copies the
+buffers, runs a policy), so polling keeps the worker awake for it; anything longer (a learner's
+update) finds the worker asleep after at most ``poll_s`` of a core.  Measured with ``handover
+bench`` (interleaved rounds): see the README's bench table.
+
 Why not PufferLib's ``Multiprocessing`` backend: its workers and its main loop spin-wait on
-shared flags, which on a 2-core machine takes the cores from the envs and the learner alike, and
-its package brings pyro-ppl, nvidia-ml-py and rich along.  A blocking pipe message per worker per
-batch costs ~100 µs and never spins; the rest (shared-memory buffers, autoreset) is a few dozen lines.
+shared flags without bound, which on a 2-core machine takes the cores from the envs and the learner
+alike, and its package brings pyro-ppl, nvidia-ml-py and rich along.  Here only the workers poll,
+for at most ``poll_s``, and the main process always blocks (it would take a core from a worker);
+the rest (shared-memory buffers, autoreset) is a few dozen lines.
 
 Semantics (Gymnasium 1.x ``VectorEnv``):
 
@@ -31,6 +40,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from functools import partial
@@ -41,6 +51,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 ACTION_DTYPE = np.int64
+POLL_S = 0.001  # how long a worker polls for the next command before it blocks (module docstring)
 START_METHOD = "spawn"  # the env uses numba and MuJoCo: no fork of a process that may run threads
 
 
@@ -50,7 +61,18 @@ def make_env_fn(env_id: str, **env_kwargs) -> Callable[[], gym.Env]:
     return partial(gym.make, env_id, disable_env_checker=True, **env_kwargs)
 
 
-def _worker(conn, env_fns, first: int, buffers: dict, obs_shape: tuple, obs_dtype: str, num_envs: int) -> None:
+def _next_command(conn, poll_s: float) -> tuple:
+    """The next message on ``conn``: polled for up to ``poll_s``, then waited for blocking.  Between
+    polls the worker yields its core, so that the main process, when it wakes to gather the
+    answers, need not wait for a polling worker's time slice to end."""
+    deadline = time.perf_counter() + poll_s
+    while not conn.poll(0) and time.perf_counter() < deadline:
+        os.sched_yield()
+    return conn.recv()
+
+
+def _worker(conn, env_fns, first: int, buffers: dict, obs_shape: tuple, obs_dtype: str, num_envs: int,
+            poll_s: float) -> None:
     """Owns envs ``first .. first + len(env_fns) - 1``; answers one message per command."""
     try:
         envs = [fn() for fn in env_fns]
@@ -65,7 +87,7 @@ def _worker(conn, env_fns, first: int, buffers: dict, obs_shape: tuple, obs_dtyp
         conn.send(("error", traceback.format_exc()))
         return
     while True:
-        command, payload = conn.recv()
+        command, payload = _next_command(conn, poll_s)
         try:
             if command == "step":
                 finals = []
@@ -111,12 +133,14 @@ class BatchedVectorEnv(VectorEnv):
     """``num_envs`` envs stepped by ``num_workers`` processes, each owning a block of them.
 
     ``env_fns`` is one picklable factory per env (``make_env_fn``), or use ``make`` for ids.
-    ``num_workers`` defaults to the cores available, at most ``num_envs``.
+    ``num_workers`` defaults to the cores available, at most ``num_envs``; ``poll_s`` is how long a
+    worker polls for the next command before it blocks (0: always block).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
 
-    def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], num_workers: int | None = None):
+    def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], num_workers: int | None = None,
+                 poll_s: float = POLL_S):
         num_envs = len(env_fns)
         if num_envs < 1:
             raise ValueError("env_fns: at least one env factory is needed")
@@ -124,6 +148,8 @@ class BatchedVectorEnv(VectorEnv):
         num_workers = min(num_envs, cores) if num_workers is None else num_workers
         if isinstance(num_workers, bool) or not isinstance(num_workers, int) or not 1 <= num_workers <= num_envs:
             raise ValueError(f"num_workers must be an integer in [1, num_envs={num_envs}], got {num_workers!r}")
+        if isinstance(poll_s, bool) or not isinstance(poll_s, (int, float)) or not 0.0 <= poll_s <= 1.0:
+            raise ValueError(f"poll_s must be a number of seconds in [0, 1], got {poll_s!r}")
         self.num_envs, self.num_workers = num_envs, num_workers
         # contiguous blocks, as even as possible: worker w owns envs bounds[w] .. bounds[w + 1] - 1
         self._bounds = np.linspace(0, num_envs, num_workers + 1).round().astype(int)
@@ -152,7 +178,7 @@ class BatchedVectorEnv(VectorEnv):
             lo, hi = int(self._bounds[w]), int(self._bounds[w + 1])
             parent, child = ctx.Pipe()
             process = ctx.Process(target=_worker, args=(child, list(env_fns[lo:hi]), lo, self._buffers, shape,
-                                                        obs_dtype.str, num_envs), daemon=True)
+                                                        obs_dtype.str, num_envs, float(poll_s)), daemon=True)
             process.start()
             child.close()
             self._conns.append(parent)
@@ -165,8 +191,9 @@ class BatchedVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
 
     @classmethod
-    def make(cls, env_id: str, num_envs: int, num_workers: int | None = None, **env_kwargs) -> "BatchedVectorEnv":
-        return cls([make_env_fn(env_id, **env_kwargs)] * num_envs, num_workers)
+    def make(cls, env_id: str, num_envs: int, num_workers: int | None = None, poll_s: float = POLL_S,
+             **env_kwargs) -> "BatchedVectorEnv":
+        return cls([make_env_fn(env_id, **env_kwargs)] * num_envs, num_workers, poll_s)
 
     # -- the VectorEnv API ------------------------------------------------------------------------
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):

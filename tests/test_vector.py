@@ -1,11 +1,15 @@
 """The batched vector env: the same episodes as separate envs, same-step autoreset, the SB3 view."""
 
+import multiprocessing as mp
+import threading
+import time
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import handover_gym  # noqa: F401
-from handover_gym.vector import BatchedVectorEnv
+from handover_gym.vector import POLL_S, BatchedVectorEnv, _next_command
 
 ENV_ID = "handover_gym/ShadowHandover-v1"
 NUM_ENVS, STEPS = 3, 260
@@ -37,10 +41,11 @@ def separate():
     return _separate_rollout(_actions())
 
 
-def test_batched_env_steps_the_same_episodes_as_separate_envs(separate):
+@pytest.mark.parametrize("poll_s", [POLL_S, 0.0])
+def test_batched_env_steps_the_same_episodes_as_separate_envs(separate, poll_s):
     trajectory, finals = separate
     assert len(finals) >= NUM_ENVS  # the rollout does cross episode ends (autoreset is exercised)
-    vec = BatchedVectorEnv.make(ENV_ID, NUM_ENVS, num_workers=2)
+    vec = BatchedVectorEnv.make(ENV_ID, NUM_ENVS, num_workers=2, poll_s=poll_s)
     try:
         obs, _ = vec.reset(seed=0)
         batched, batched_finals = [obs], []
@@ -91,3 +96,22 @@ def test_a_failing_worker_raises_in_the_main_process():
 def test_bad_arguments_are_rejected():
     with pytest.raises(ValueError, match="num_workers"):
         BatchedVectorEnv.make(ENV_ID, 2, num_workers=3)
+    for poll_s in (-0.001, 2.0, "1ms", True):
+        with pytest.raises(ValueError, match="poll_s"):
+            BatchedVectorEnv.make(ENV_ID, 2, num_workers=1, poll_s=poll_s)
+
+
+def test_a_worker_polls_for_its_next_command_then_blocks_for_it():
+    """A message already waiting is taken at once; with none, the worker polls (on its core) for
+    ``poll_s`` and then sleeps until the message comes: its CPU time is about ``poll_s``, not the wait."""
+    main_end, worker_end = mp.Pipe()
+    main_end.send(("step", None))
+    assert _next_command(worker_end, 0.05) == ("step", None)
+
+    poll_s, late_s = 0.05, 0.4
+    threading.Timer(late_s, main_end.send, args=(("reset", 3),)).start()
+    wall, cpu = time.perf_counter(), time.thread_time()
+    assert _next_command(worker_end, poll_s) == ("reset", 3)
+    wall, cpu = time.perf_counter() - wall, time.thread_time() - cpu
+    assert wall >= late_s * 0.9  # it waited for the message
+    assert poll_s * 0.2 <= cpu <= late_s / 2  # it polled, then it slept
