@@ -134,30 +134,23 @@ def write_bench(out_dir: Path) -> dict:
 
 # ---- the Gymnasium environment ----------------------------------------------------------------
 
-ENV_STEPS = 2000
-
-
-def _env_rollout(env, steps: int, seed: int) -> tuple[float, int]:
-    """(seconds, env steps) of ``steps`` hold-only steps with default kwargs, resetting as needed."""
-    env.reset(seed=seed)
-    start = time.perf_counter()
-    for _ in range(steps):
-        _, _, terminated, truncated, _ = env.step(0)
-        if terminated or truncated:
-            env.reset()
-    return time.perf_counter() - start, steps
+ENV_STEPS = 1000  # per round
+ENV_ROUNDS = 5
 
 
 def run_env_bench(seed: int = 0) -> dict:
-    """The environment's figures, each from its own timed loop of hold-only steps:
+    """The environment's figures:
 
     - ``env_steps_per_s``: one process, default kwargs (sampled scenarios, resets included), the
-      grasp bank prefilled for every object the sampler draws;
-    - ``env_over_physics``: ``mj_step`` time inside those steps over their wall time (one run);
+      grasp bank prefilled for every object the sampler draws; ``ENV_ROUNDS`` rounds of
+      ``ENV_STEPS`` hold-only steps, the fastest round;
+    - ``env_over_physics``: ``mj_step`` time inside that round's steps over its wall time (both from
+      the same round, as ``run_bench``'s ratio);
     - ``reset_ms``: a reset with the grasp bank warm; ``reset_cold_ms``: the first reset of an
-      object, when the bank closes its grasps; ``episode_ms``: the steps of one 4 s episode.
+      object, when the bank closes its grasps; ``episode_ms``: the steps of one 4 s episode at the
+      fastest round's rate.
 
-    The vector envs' figures are ``bench_scale``'s (each rate measured once).
+    The vector envs' figures are ``bench_scale``'s.
     """
     from handover_gym.env import ShadowHandoverEnv
     from handover_gym.scenarios import paper_protocol
@@ -175,18 +168,23 @@ def run_env_bench(seed: int = 0) -> dict:
     env.reset(seed=seed)
     # the env has no public physics clock: the benchmark reads its per-object sessions' worlds
     sessions = list(env._sessions.values())
-    physics_before = sum(s.world.physics_time_s for s in sessions)
-    start = time.perf_counter()
-    for _ in range(ENV_STEPS):
-        _, _, terminated, truncated, _ = env.step(0)
-        if terminated or truncated:
-            env.reset()
-    elapsed = time.perf_counter() - start
-    physics_s = sum(s.world.physics_time_s for s in sessions) - physics_before
+
+    def physics_s() -> float:
+        return sum(s.world.physics_time_s for s in sessions)
+
+    def round_s() -> tuple[float, float]:
+        physics_before, start = physics_s(), time.perf_counter()
+        for _ in range(ENV_STEPS):
+            _, _, terminated, truncated, _ = env.step(0)
+            if terminated or truncated:
+                env.reset()
+        return time.perf_counter() - start, physics_s() - physics_before
+
+    elapsed, physics = min((round_s() for _ in range(ENV_ROUNDS)), key=lambda r: r[0])
     env.close()
     return {
         "env_steps_per_s": ENV_STEPS / elapsed,
-        "env_over_physics": physics_s / elapsed,
+        "env_over_physics": physics / elapsed,
         "reset_ms": 1e3 * reset_s,
         "reset_cold_ms": 1e3 * reset_cold_s,
         "episode_ms": 1e3 * elapsed / ENV_STEPS * 400,

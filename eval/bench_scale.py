@@ -1,7 +1,10 @@
 """``handover bench`` (scale section): vector envs and harness backends against one env in this process.
 
 All figures come from one run of ``run_scale_bench``, every rate from hold-only steps on the same
-object (a cube, so every process's grasp bank is warm after its first reset):
+object (a cube, so every process's grasp bank is warm after its first reset).  Every env below is
+built and warmed up first; then ``ROUNDS`` rounds in which each of them steps ``ROUND_STEPS`` env
+steps in turn (``eval.rounds``: slow spells of the shared machine fall on all of them alike), and
+each rate is its fastest round.  Every round's rate is in ``scale_rounds``.
 
 - ``inprocess_steps_per_s``: one env stepped in this process;
 - ``async2_over_inprocess``: Gymnasium's ``AsyncVectorEnv`` (one env per process, a pipe round
@@ -10,12 +13,14 @@ object (a cube, so every process's grasp bank is warm after its first reset):
   2 of its workers over 1;
 - ``batched2_over_inprocess``: ``handover_gym.vector.BatchedVectorEnv`` with 2 workers of
   ``ENVS_PER_WORKER`` envs each (one message per worker per step), over the in-process rate
-  (goal >= 1.8 on 2 cores);
+  (goal >= 1.8 on 2 cores); ``batched2_blocking_over_inprocess``: the same with workers that block
+  for each command at once (``poll_s=0``), the figure without the poll;
 - ``batched_per_worker_over_inprocess``: one batched worker of ``ENVS_PER_WORKER`` envs, over the
   in-process rate (goal >= 0.9: the round trip paid once per block);
 - ``harness_local_episodes_per_s``, ``harness_ray_episodes_per_s`` and ``ray_over_local``: the
   harness on the first ``HARNESS_EPISODES`` of ``validation`` with ``never``, 2 workers, start-up
-  included (pool spawn, Ray's local instance) as a user meets it (goal >= 0.8).
+  included (pool spawn, Ray's local instance) as a user meets it (goal >= 0.8), the fastest of
+  ``HARNESS_ROUNDS`` interleaved rounds.
 """
 
 from __future__ import annotations
@@ -25,83 +30,124 @@ import time
 
 import numpy as np
 
+from eval.rounds import fastest, interleaved_rounds
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.vector import BatchedVectorEnv, make_env_fn
 
 ENV_ID = "handover_gym/ShadowHandover-v1"
 OBJECT = {"shape": "cube"}
-STEPS = 1000  # per env, after a warm-up of WARMUP_STEPS
-WARMUP_STEPS = 50
-ENVS_PER_WORKER = 4
+ROUNDS = 5
+ROUND_STEPS = 1600  # env steps per env and round (a multiple of every vector env's num_envs)
+WARMUP_STEPS = 50  # steps per env that close every process's grasps before the rounds
+ENVS_PER_WORKER = 8
 HARNESS_EPISODES = 100
+HARNESS_ROUNDS = 3
 
 
-def _inprocess_rate(seed: int = 0) -> float:
-    env = ShadowHandoverEnv(object=OBJECT)
+def inprocess_timer(env, seed: int = 0):
+    """A timer (``eval.rounds``) of ``ROUND_STEPS`` hold-only steps of ``env``, reset as needed;
+    ``env`` is reset with ``seed`` and warmed up here."""
     env.reset(seed=seed)
     for _ in range(WARMUP_STEPS):
         env.step(0)
-    start = time.perf_counter()
-    for _ in range(STEPS):
-        _, _, terminated, truncated, _ = env.step(0)
-        if terminated or truncated:
-            env.reset()
-    rate = STEPS / (time.perf_counter() - start)
-    env.close()
-    return rate
+
+    def timer() -> float:
+        start = time.perf_counter()
+        for _ in range(ROUND_STEPS):
+            _, _, terminated, truncated, _ = env.step(0)
+            if terminated or truncated:
+                env.reset()
+        return ROUND_STEPS / (time.perf_counter() - start)
+
+    return timer
 
 
-def vector_steps_per_s(envs, seed: int = 0) -> float:
-    """Env steps per second of a Gymnasium vector env (``num_envs`` envs per ``step``) over ``STEPS``
-    hold-only steps after ``WARMUP_STEPS`` that warm the workers' grasp banks; closes ``envs``."""
-    n = envs.num_envs
+def vector_timer(envs, seed: int = 0):
+    """A timer of ``ROUND_STEPS`` hold-only env steps (``ROUND_STEPS / num_envs`` vector steps) of a
+    Gymnasium vector env with same-step autoreset; ``envs`` is reset with ``seed`` and warmed up here."""
     envs.reset(seed=seed)
-    actions = np.zeros(n, dtype=np.int64)
+    actions = np.zeros(envs.num_envs, dtype=np.int64)
     for _ in range(WARMUP_STEPS):
         envs.step(actions)
-    start = time.perf_counter()
-    for _ in range(STEPS):
-        envs.step(actions)
-    rate = n * STEPS / (time.perf_counter() - start)
-    envs.close()
-    return rate
+    batches = ROUND_STEPS // envs.num_envs
+
+    def timer() -> float:
+        start = time.perf_counter()
+        for _ in range(batches):
+            envs.step(actions)
+        return batches * envs.num_envs / (time.perf_counter() - start)
+
+    return timer
 
 
-def _harness_rate(backend: str) -> float:
+def harness_timer(backend: str):
+    """A timer of the harness playing ``never`` on the first ``HARNESS_EPISODES`` of ``validation``
+    with 2 workers on ``backend``, start-up included (episodes per second)."""
     from eval.harness import evaluate
     from handover_gym.suites import load_suite
 
     suite = load_suite("validation")[:HARNESS_EPISODES]
-    with tempfile.TemporaryDirectory() as out_dir:
-        start = time.perf_counter()
-        evaluate(suite, ["never"], out_dir, workers=2, backend=backend, progress=False)
-        return HARNESS_EPISODES / (time.perf_counter() - start)
+
+    def timer() -> float:
+        with tempfile.TemporaryDirectory() as out_dir:
+            start = time.perf_counter()
+            evaluate(suite, ["never"], out_dir, workers=2, backend=backend, progress=False)
+            return HARNESS_EPISODES / (time.perf_counter() - start)
+
+    return timer
 
 
 def run_scale_bench() -> dict:
     """The figures of the module docstring; the Ray ones only where Ray is installed."""
     import gymnasium as gym
 
-    inprocess = _inprocess_rate()
-    async1 = vector_steps_per_s(gym.make_vec(ENV_ID, num_envs=1, vectorization_mode="async", object=OBJECT))
-    async2 = vector_steps_per_s(gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT))
     fn = make_env_fn(ENV_ID, object=OBJECT)
-    batched2 = vector_steps_per_s(BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2))
-    batched1 = vector_steps_per_s(BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1))
-    figures = {
-        "inprocess_steps_per_s": inprocess,
-        "async2_over_inprocess": async2 / inprocess,
-        "vec1_over_inprocess": async1 / inprocess,
-        "vec2_speedup": async2 / async1,
-        "batched2_steps_per_s": batched2,
-        "batched2_over_inprocess": batched2 / inprocess,
-        "batched_per_worker_over_inprocess": batched1 / inprocess,
+    envs = {
+        "inprocess": ShadowHandoverEnv(object=OBJECT),
+        "async1": gym.make_vec(ENV_ID, num_envs=1, vectorization_mode="async", object=OBJECT),
+        "async2": gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT),
+        "batched2": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2),
+        "batched2_blocking": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2, poll_s=0.0),
+        "batched1": BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1),
     }
-    local = _harness_rate("local")
-    figures["harness_local_episodes_per_s"] = local
+    try:
+        timers = {name: (inprocess_timer if name == "inprocess" else vector_timer)(env)
+                  for name, env in envs.items()}
+        env_rounds = interleaved_rounds(timers, ROUNDS)
+    finally:
+        for env in envs.values():
+            env.close()
+    backends = ["local"]
     try:
         import ray  # noqa: F401
+        backends.append("ray")
     except ImportError:
-        return figures
-    ray_rate = _harness_rate("ray")
-    return figures | {"harness_ray_episodes_per_s": ray_rate, "ray_over_local": ray_rate / local}
+        pass
+    harness_rounds = interleaved_rounds({backend: harness_timer(backend) for backend in backends}, HARNESS_ROUNDS)
+    return scale_figures(env_rounds, harness_rounds)
+
+
+def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, list[float]]) -> dict:
+    """The figures from every round's rates: env steps/s per env (``inprocess``, ``async1``,
+    ``async2``, ``batched2``, ``batched2_blocking``, ``batched1``) and harness episodes/s per
+    backend (``local``, and ``ray`` if measured); each rate its fastest round."""
+    rate, episodes_per_s = fastest(env_rounds), fastest(harness_rounds)
+    inprocess = rate["inprocess"]
+    figures = {
+        "inprocess_steps_per_s": inprocess,
+        "async2_over_inprocess": rate["async2"] / inprocess,
+        "vec1_over_inprocess": rate["async1"] / inprocess,
+        "vec2_speedup": rate["async2"] / rate["async1"],
+        "batched2_steps_per_s": rate["batched2"],
+        "batched2_over_inprocess": rate["batched2"] / inprocess,
+        "batched2_blocking_over_inprocess": rate["batched2_blocking"] / inprocess,
+        "batched_per_worker_over_inprocess": rate["batched1"] / inprocess,
+        "envs_per_worker": ENVS_PER_WORKER,
+        "harness_local_episodes_per_s": episodes_per_s["local"],
+    }
+    if "ray" in episodes_per_s:
+        figures["harness_ray_episodes_per_s"] = episodes_per_s["ray"]
+        figures["ray_over_local"] = episodes_per_s["ray"] / episodes_per_s["local"]
+    every_round = {f"{name}_steps_per_s": values for name, values in env_rounds.items()}
+    every_round |= {f"harness_{backend}_episodes_per_s": values for backend, values in harness_rounds.items()}
+    return figures | {"scale_rounds": every_round}

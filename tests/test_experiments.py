@@ -39,6 +39,26 @@ def test_bench_takes_every_figure_from_the_fastest_round(monkeypatch):
     assert figures["python_us_per_sample"] == pytest.approx(1e6 * (loop_s - physics_s) / bench.SAMPLES_PER_ROUND)
 
 
+def test_scale_figures_divide_the_fastest_rounds_and_keep_every_round():
+    """Each rate is its fastest round (whichever round that is), each ratio divides two such rates."""
+    from eval.bench_scale import scale_figures
+
+    env_rounds = {"inprocess": [100.0, 200.0, 150.0], "async1": [50.0, 40.0, 60.0], "async2": [90.0, 120.0, 80.0],
+                  "batched2": [300.0, 260.0, 370.0], "batched2_blocking": [250.0, 200.0, 240.0],
+                  "batched1": [180.0, 170.0, 150.0]}
+    harness_rounds = {"local": [4.0, 5.0, 4.5], "ray": [4.5, 3.0, 4.0]}
+    figures = scale_figures(env_rounds, harness_rounds)
+    assert figures["inprocess_steps_per_s"] == 200.0
+    assert figures["batched2_over_inprocess"] == pytest.approx(1.85)
+    assert figures["batched2_blocking_over_inprocess"] == pytest.approx(1.25)
+    assert figures["batched_per_worker_over_inprocess"] == pytest.approx(0.9)
+    assert figures["async2_over_inprocess"] == pytest.approx(0.6) and figures["vec2_speedup"] == pytest.approx(2.0)
+    assert figures["ray_over_local"] == pytest.approx(0.9)
+    assert figures["scale_rounds"]["batched2_steps_per_s"] == env_rounds["batched2"]
+    assert figures["scale_rounds"]["harness_ray_episodes_per_s"] == harness_rounds["ray"]
+    assert "ray_over_local" not in scale_figures(env_rounds, {"local": [4.0]})
+
+
 def test_bench_rounds_clock_the_physics_and_the_sensor_inside_the_loop(monkeypatch):
     """In every real round: 0 < mj_step time < loop time, and the sensor's time lies outside mj_step."""
     measured = []
