@@ -334,6 +334,7 @@ class _ReleaseLogEnv:
 
 
 def _release_steps(max_step: int, release_q_offset: float, seed: int = 0) -> list:
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from train.exploration import ReleaseTimeDQN
@@ -343,6 +344,7 @@ def _release_steps(max_step: int, release_q_offset: float, seed: int = 0) -> lis
     model = ReleaseTimeDQN("MlpPolicy", vec, release_time_max_step=max_step, learning_starts=10**6, seed=seed,
                            device="cpu")
     set_release_prior(model, "dqn", {"release_prior": 0.01, "release_q_offset": release_q_offset})
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no SB3-* folder in /tmp
     model.learn(3000)
     return [step for env in vec.envs for step in env.releases]
 
