@@ -15,6 +15,8 @@ each rate is its fastest round.  Every round's rate is in ``scale_rounds``.
   ``ENVS_PER_WORKER`` envs each (one message per worker per step), over the in-process rate
   (goal >= 1.8 on 2 cores); ``batched2_blocking_over_inprocess``: the same with workers that block
   for each command at once (``poll_s=0``), the figure without the poll;
+  ``batched2_4_per_worker_over_inprocess``: 2 workers of 4 envs, the blocks ``train.py``'s PPO and
+  DQN configs use (8 envs on 2 workers);
 - ``batched_per_worker_over_inprocess``: one batched worker of ``ENVS_PER_WORKER`` envs, over the
   in-process rate (goal >= 0.9: the round trip paid once per block);
 - ``harness_local_episodes_per_s``, ``harness_ray_episodes_per_s`` and ``ray_over_local``: the
@@ -108,6 +110,7 @@ def run_scale_bench() -> dict:
         "async2": gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT),
         "batched2": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2),
         "batched2_blocking": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2, poll_s=0.0),
+        "batched2_4_per_worker": BatchedVectorEnv([fn] * 8, num_workers=2),
         "batched1": BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1),
     }
     try:
@@ -129,7 +132,7 @@ def run_scale_bench() -> dict:
 
 def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, list[float]]) -> dict:
     """The figures from every round's rates: env steps/s per env (``inprocess``, ``async1``,
-    ``async2``, ``batched2``, ``batched2_blocking``, ``batched1``) and harness episodes/s per
+    ``async2``, ``batched2``, ``batched2_blocking``, ``batched2_4_per_worker``, ``batched1``) and harness episodes/s per
     backend (``local``, and ``ray`` if measured); each rate its fastest round."""
     rate, episodes_per_s = fastest(env_rounds), fastest(harness_rounds)
     inprocess = rate["inprocess"]
@@ -141,6 +144,7 @@ def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, 
         "batched2_steps_per_s": rate["batched2"],
         "batched2_over_inprocess": rate["batched2"] / inprocess,
         "batched2_blocking_over_inprocess": rate["batched2_blocking"] / inprocess,
+        "batched2_4_per_worker_over_inprocess": rate["batched2_4_per_worker"] / inprocess,
         "batched_per_worker_over_inprocess": rate["batched1"] / inprocess,
         "envs_per_worker": ENVS_PER_WORKER,
         "harness_local_episodes_per_s": episodes_per_s["local"],
