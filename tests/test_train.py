@@ -21,13 +21,14 @@ TINY = {  # a few hundred steps on one worker (PPO keeps two envs: a worker step
     "dqn": {"n_envs": 1, "learning_starts": 50, "buffer_size": 2000, "train_freq": 4, "target_update_interval": 100},
     "recurrent-ppo": {"n_envs": 1, "n_steps": 128, "batch_size": 64, "n_epochs": 1},
 }
-TINY_SETTINGS = {"eval_freq": 1000, "eval_episodes": 1, "checkpoint_freq": 200, "n_workers": 1}
+TINY_SETTINGS = {"eval_freq": 1000, "eval_episodes": 1, "checkpoint_freq": 200, "n_workers": 1, "eval_workers": 1}
 
 
-def tiny_config(algo: str, tmp_path: Path) -> Path:
+def tiny_config(algo: str, tmp_path: Path, **settings) -> Path:
+    """The algorithm's config made tiny; ``settings`` override ``handover_train`` keys."""
     data = yaml.safe_load((CONFIG_DIR / CONFIG_FILES[algo]).read_text())
     data[ENV_ID].update(TINY[algo])
-    data["handover_train"].update(TINY_SETTINGS)
+    data["handover_train"].update(TINY_SETTINGS | settings)
     path = tmp_path / f"{algo}.yml"
     path.write_text(yaml.safe_dump(data))
     return path
@@ -52,7 +53,7 @@ class _Runs(dict):
 
     def __missing__(self, algo):
         root = self.factory.mktemp(algo)
-        info = train(algo, 0, 300, root / "run", tiny_config(algo, root))
+        info = train(algo, 0, 300, root / "run", tiny_config(algo, root, eval_workers=2))  # through the pool
         assert info["steps"] >= 300
         self[algo] = root / "run"
         return self[algo]
@@ -70,6 +71,9 @@ def test_each_algorithm_trains_and_saves(trained, algo):
         assert (run / name).exists(), name
     log = [json.loads(line) for line in (run / "evaluations.jsonl").read_text().splitlines()]
     assert len(log) == 1 and log[0]["timesteps"] >= 300 and log[0]["episodes"] == 1  # the closing evaluation
+    policy = AgentPolicy(load_model(algo, run / "final.zip"), algo)  # the model that evaluation scored
+    played_here = evaluate_on_validation(policy.reset, policy.act, 1)
+    assert {key: log[0][key] for key in played_here} == played_here
     assert len(list((run / "checkpoints").glob("model_*_steps.zip"))) == 1  # older ones pruned
     assert "time/total_timesteps" in (run / "sb3-logs" / "from-0" / "progress.csv").read_text()  # SB3's logger
 
@@ -167,6 +171,30 @@ def test_selection_reads_only_the_validation_suite():
             validation_scenarios(other)
         with pytest.raises(ValueError, match="only 'validation'"):
             evaluate_on_validation(lambda: None, lambda o: 0, 1, suite=other)
+
+
+def test_validation_pool_plays_the_statuses_this_process_plays_for_each_model_it_is_given():
+    """Episode by episode, in episode order, and again for a second model handed to the same pool
+    (here the shipped DQN, then a copy of it whose release Q-value is raised so that it lets go at
+    once: the statuses differ, so a pool that kept the first model would be caught)."""
+    import torch
+
+    from train.agents import shipped_path
+    from train.selection import ValidationPool, summarize, validation_statuses
+
+    first = load_model("dqn", shipped_path("dqn"))
+    eager = load_model("dqn", shipped_path("dqn"))
+    with torch.no_grad():
+        eager.policy.q_net.q_net[-1].bias[1] += 100.0
+    episodes, played = 6, {}
+    with ValidationPool("dqn", episodes, {}, workers=2) as pool:
+        for name, model in (("shipped", first), ("eager", eager)):
+            policy = AgentPolicy(model, "dqn")
+            played[name] = validation_statuses(policy.reset, policy.act, episodes)
+            assert pool.statuses(model) == played[name]
+            assert pool.evaluate(model) == summarize(played[name])
+    assert len(set(played["shipped"])) >= 3  # the episodes end differently: their order is checked
+    assert played["eager"] != played["shipped"]
 
 
 def test_selection_scores_the_statuses_of_the_suite_episodes():
@@ -363,6 +391,16 @@ def test_release_time_exploration_releases_once_per_episode_at_a_uniform_step():
 def test_release_time_exploration_keeps_the_greedy_release():
     steps = _release_steps(max_step=40, release_q_offset=-100.0)  # greedy: always release
     assert steps and set(steps) == {0}
+
+
+def test_eval_workers_setting_is_checked(tmp_path):
+    data = yaml.safe_load((CONFIG_DIR / "ppo.yml").read_text())
+    for bad in (0, -1, 1.5, "two", True):
+        data["handover_train"]["eval_workers"] = bad
+        path = tmp_path / "bad.yml"
+        path.write_text(yaml.safe_dump(data))
+        with pytest.raises(ValueError, match="eval_workers"):
+            load_config("ppo", path)
 
 
 def test_exploration_setting_is_checked(tmp_path):

@@ -8,12 +8,21 @@ name, so ``test``, ``holdout-objects``, ``noise-stress``, ``receivers``, ``unint
 An episode counts as a **success** when it ends well: ``handover`` (released during the pull) or
 ``held`` (no pull, never released).  Episode ``i`` of the slice is played with seed
 ``SELECTION_SEED + i``, as the harness does, so every evaluation of a run faces the same episodes.
+
+``evaluate_on_validation`` plays them one after another in this process; ``ValidationPool`` plays
+them on worker processes that live as long as the training run (each with its env, so the grasp
+banks stay warm), the model handed over as its saved zip at every evaluation.  An episode's status
+depends only on the model, the scenario and the seed, so both give the same statuses episode by
+episode (tested); while the pool plays, the training env's workers wait, so the cores are free.
 """
 
 from __future__ import annotations
 
+import io
 import json
+import multiprocessing as mp
 from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Callable
 
@@ -22,10 +31,12 @@ import numpy as np
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.scenarios import Scenario
 from handover_gym.suites import load_suite
+from handover_gym.vector import START_METHOD
 
 SELECTION_SUITE = "validation"
 SUCCESS_STATUSES = ("handover", "held")
 SELECTION_SEED = 0  # the harness's default seed: episode i is played with seed i
+EPISODES_PER_TASK = 4  # a pool task: a few episodes, so that long and short episodes balance out
 
 
 def validation_scenarios(suite: str = SELECTION_SUITE, episodes: int | None = None) -> list[Scenario]:
@@ -54,17 +65,89 @@ def play(env: ShadowHandoverEnv, reset: Callable[[], None], act: Callable[[np.nd
             return "truncated"
 
 
-def evaluate_on_validation(reset: Callable[[], None], act: Callable[[np.ndarray], int], episodes: int,
-                           env_kwargs: dict | None = None, suite: str = SELECTION_SUITE) -> dict:
-    """``{"success_rate", "handover_rate", "statuses": {status: count}, "episodes"}`` of a policy
-    given as its ``reset`` and ``act`` on the first ``episodes`` validation scenarios."""
+def validation_statuses(reset: Callable[[], None], act: Callable[[np.ndarray], int], episodes: int,
+                        env_kwargs: dict | None = None, suite: str = SELECTION_SUITE) -> list[str]:
+    """The status of each of the first ``episodes`` validation episodes, played in this process by a
+    policy given as its ``reset`` and ``act``."""
     scenarios = validation_scenarios(suite, episodes)
     env = ShadowHandoverEnv(**(env_kwargs or {}))
-    statuses = Counter(play(env, reset, act, s, SELECTION_SEED + i) for i, s in enumerate(scenarios))
+    statuses = [play(env, reset, act, s, SELECTION_SEED + i) for i, s in enumerate(scenarios)]
     env.close()
-    n = len(scenarios)
-    return {"success_rate": sum(statuses[s] for s in SUCCESS_STATUSES) / n,
-            "handover_rate": statuses["handover"] / n, "statuses": dict(statuses), "episodes": n}
+    return statuses
+
+
+def summarize(statuses: Sequence[str]) -> dict:
+    """``{"success_rate", "handover_rate", "statuses": {status: count}, "episodes"}`` of one evaluation."""
+    counts, n = Counter(statuses), len(statuses)
+    return {"success_rate": sum(counts[s] for s in SUCCESS_STATUSES) / n,
+            "handover_rate": counts["handover"] / n, "statuses": dict(counts), "episodes": n}
+
+
+def evaluate_on_validation(reset: Callable[[], None], act: Callable[[np.ndarray], int], episodes: int,
+                           env_kwargs: dict | None = None, suite: str = SELECTION_SUITE) -> dict:
+    """``summarize`` of a policy's ``validation_statuses``."""
+    return summarize(validation_statuses(reset, act, episodes, env_kwargs, suite))
+
+
+_POOL_WORKER: dict = {}  # in a pool worker: its env, and the policy of the model it last loaded
+
+
+def _init_pool_worker(algo: str, env_kwargs: dict) -> None:
+    import torch
+
+    torch.set_num_threads(1)  # one policy per worker, one core each (train.agents.make_agent)
+    _POOL_WORKER.update(algo=algo, env=ShadowHandoverEnv(**env_kwargs), version=None, policy=None)
+
+
+def _play_task(task: tuple) -> list[str]:
+    """The statuses of a task ``(model version, model zip bytes, [(episode index, scenario)])``."""
+    from train.agents import AgentPolicy, algo_class
+
+    version, model_zip, items = task
+    worker = _POOL_WORKER
+    if worker["version"] != version:
+        model = algo_class(worker["algo"]).load(io.BytesIO(model_zip), device="cpu")
+        worker.update(version=version, policy=AgentPolicy(model, worker["algo"]))
+    policy = worker["policy"]
+    return [play(worker["env"], policy.reset, policy.act, scenario, SELECTION_SEED + i) for i, scenario in items]
+
+
+class ValidationPool:
+    """The validation evaluations of one training run on ``workers`` spawned processes (module
+    docstring); use as a context manager, or ``close`` it."""
+
+    def __init__(self, algo: str, episodes: int, env_kwargs: dict | None, workers: int):
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        scenarios = validation_scenarios(SELECTION_SUITE, episodes)
+        self._items = list(enumerate(scenarios))
+        self._version = 0
+        context = mp.get_context(START_METHOD)
+        self._pool = context.Pool(workers, initializer=_init_pool_worker, initargs=(algo, dict(env_kwargs or {})))
+
+    def statuses(self, model) -> list[str]:
+        """The status of each validation episode (in episode order) under ``model``'s deterministic policy."""
+        buffer = io.BytesIO()
+        model.save(buffer)
+        self._version += 1
+        tasks = [(self._version, buffer.getvalue(), self._items[k:k + EPISODES_PER_TASK])
+                 for k in range(0, len(self._items), EPISODES_PER_TASK)]
+        # map hands the tasks to whichever worker is free and returns their results in task order
+        return [status for played in self._pool.map(_play_task, tasks, chunksize=1) for status in played]
+
+    def evaluate(self, model) -> dict:
+        """``summarize`` of ``statuses``."""
+        return summarize(self.statuses(model))
+
+    def close(self) -> None:
+        self._pool.close()
+        self._pool.join()
+
+    def __enter__(self) -> "ValidationPool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def read_log(path: Path) -> list[dict]:

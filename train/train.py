@@ -45,7 +45,10 @@ train.json          the config, the seed, the steps, wall time, training env ste
   uniformly over the first 8 s, so every phase of a pull is tried about equally often.
 * **Model selection on validation only**: every ``eval_freq`` steps the deterministic policy plays
   the first ``eval_episodes`` scenarios of the ``validation`` suite (``train.selection``, which
-  refuses any other suite); the best is kept as ``best.zip``.
+  refuses any other suite); the best is kept as ``best.zip``.  The episodes are played on
+  ``eval_workers`` processes (``train.selection.ValidationPool``, started once per run; default one
+  per core, 1 plays them in this process): the same statuses, episode by episode, as in this
+  process, on the cores the training env's workers leave idle while the evaluation runs.
 * **Resumable**: restarted with the same ``--out``, a run loads the last checkpoint (and DQN's replay
   buffer), its step count and its evaluation history (best score, next evaluation step), and
   trains the remaining steps.  The RNG streams are not restored, so a resumed run is not bit-for-bit
@@ -77,14 +80,15 @@ train.json          the config, the seed, the steps, wall time, training env ste
 Cost on the shared 2-core machine (other runs, tests or evaluations alongside): PPO 340-690 env
 steps/s of training, RecurrentPPO 180-370 (rollouts 39-42 % of the non-evaluation time: the LSTM's
 updates are the rest), DQN 200-520 (rollouts 76-84 %); the validation evaluations (40 episodes
-every 10k steps, serial in the training process, the env workers idle) took 55-80 % of each run's
-wall time -- the first thing to move into the batched env.  Every run took 11-29 minutes.
+every 10k steps, then serial in the training process, the env workers idle) took 55-80 % of each
+run's wall time, which is why they now run on ``ValidationPool``.  Every run took 11-29 minutes.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -98,7 +102,7 @@ if __package__ in (None, ""):  # run as a script: python train/train.py
 
 from train import ENV_ID
 from train.agents import SB3_ALGOS, AgentPolicy, algo_class
-from train.selection import evaluate_on_validation, read_log
+from train.selection import ValidationPool, evaluate_on_validation, read_log
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 CONFIG_FILES = {"ppo": "ppo.yml", "dqn": "dqn.yml", "recurrent-ppo": "recurrent_ppo.yml"}
@@ -112,6 +116,7 @@ TRAIN_DEFAULTS = {
     "eval_episodes": 40,  # validation scenarios per evaluation (~15 s on one core)
     "checkpoint_freq": 10_000,
     "n_workers": None,  # processes of the batched vector env (None: one per core, at most n_envs)
+    "eval_workers": None,  # processes playing the validation evaluations (None: one per core; 1: in this process)
     "exploration": "epsilon",  # DQN: SB3's epsilon-greedy, or "release-time" (train.exploration)
     "release_time_max_step": 800,  # DQN with release-time exploration: T ~ U[0, this) steps
 }
@@ -134,6 +139,7 @@ def load_config(algo: str, path: Path | None = None) -> tuple[dict, dict]:
     settings.update(data.get(TRAIN_SECTION, {}))
     if settings["exploration"] not in EXPLORATIONS:
         raise ValueError(f"{TRAIN_SECTION}.exploration must be one of {EXPLORATIONS}, got {settings['exploration']!r}")
+    eval_workers(settings)  # a bad value fails here, before a run is started
     if settings["exploration"] != "epsilon" and algo != "dqn":
         raise ValueError(f"{TRAIN_SECTION}.exploration {settings['exploration']!r} is for dqn only, got algo {algo!r}")
     return dict(data[ENV_ID]), settings
@@ -244,12 +250,23 @@ def rollout_timer():
     return RolloutTimer()
 
 
-def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict):
+def eval_workers(settings: dict) -> int:
+    """The validation evaluations' processes: ``eval_workers``, None meaning one per core."""
+    workers = settings["eval_workers"]
+    if workers is None:
+        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"{TRAIN_SECTION}.eval_workers must be a positive integer or null, got {workers!r}")
+    return workers
+
+
+def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict, pool: ValidationPool | None):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class ValidationCallback(BaseCallback):
-        """Every ``eval_freq`` env steps: the deterministic policy on the validation slice; the
-        best kept as ``best.zip``; each result appended to ``evaluations.jsonl``."""
+        """Every ``eval_freq`` env steps: the deterministic policy on the validation slice (on
+        ``pool``'s processes, or in this process when it is None); the best kept as ``best.zip``;
+        each result appended to ``evaluations.jsonl``."""
 
         def __init__(self):
             super().__init__()
@@ -268,8 +285,11 @@ def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict):
 
         def evaluate(self) -> None:
             started = time.perf_counter()
-            policy = AgentPolicy(self.model, algo)
-            result = evaluate_on_validation(policy.reset, policy.act, settings["eval_episodes"], env_kwargs)
+            if pool is None:
+                policy = AgentPolicy(self.model, algo)
+                result = evaluate_on_validation(policy.reset, policy.act, settings["eval_episodes"], env_kwargs)
+            else:
+                result = pool.evaluate(self.model)
             self.eval_s += time.perf_counter() - started
             entry = {"timesteps": int(self.num_timesteps), **result, "wall_s": time.time()}
             if result["success_rate"] > self.best:
@@ -314,17 +334,24 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
         model = model_class(algo, settings).load(checkpoint, env=env, device="cpu")
         if algo == "dqn" and _buffer_path(checkpoint).exists():
             model.load_replay_buffer(_buffer_path(checkpoint))
-    validation, timer, saver = _callbacks(algo, settings, out, hyperparams.get("env_kwargs") or {})
-    started_steps, started = model.num_timesteps, time.perf_counter()
-    # SB3's own figures (losses, exploration rate, episode returns) in the run, one file per session
-    model.set_logger(configure_logger(str(out / LOGS / f"from-{started_steps}"), ["csv"]))
-    if steps > model.num_timesteps:
-        model.learn(total_timesteps=steps - model.num_timesteps, callback=[validation, timer, saver],
-                    reset_num_timesteps=checkpoint is None)
-    history = read_log(out / LOG_FILE)
-    if not history or history[-1]["timesteps"] < model.num_timesteps:
-        validation.evaluate()  # the last steps always get an evaluation
-    wall_s = time.perf_counter() - started
+    env_kwargs = hyperparams.get("env_kwargs") or {}
+    workers = eval_workers(settings)
+    pool = ValidationPool(algo, settings["eval_episodes"], env_kwargs, workers) if workers > 1 else None
+    try:
+        validation, timer, saver = _callbacks(algo, settings, out, env_kwargs, pool)
+        started_steps, started = model.num_timesteps, time.perf_counter()
+        # SB3's own figures (losses, exploration rate, episode returns) in the run, one file per session
+        model.set_logger(configure_logger(str(out / LOGS / f"from-{started_steps}"), ["csv"]))
+        if steps > model.num_timesteps:
+            model.learn(total_timesteps=steps - model.num_timesteps, callback=[validation, timer, saver],
+                        reset_num_timesteps=checkpoint is None)
+        history = read_log(out / LOG_FILE)
+        if not history or history[-1]["timesteps"] < model.num_timesteps:
+            validation.evaluate()  # the last steps always get an evaluation
+        wall_s = time.perf_counter() - started
+    finally:
+        if pool is not None:
+            pool.close()
     model.save(out / FINAL_FILE)
     save_checkpoint(model, algo, out)
     env.close()
