@@ -19,6 +19,10 @@ each rate is its fastest round.  Every round's rate is in ``scale_rounds``.
   DQN configs use (8 envs on 2 workers);
 - ``batched_per_worker_over_inprocess``: one batched worker of ``ENVS_PER_WORKER`` envs, over the
   in-process rate (goal >= 0.9: the round trip paid once per block);
+- ``independent2_over_inprocess``: 2 processes each stepping a block of ``ENVS_PER_WORKER`` envs on
+  their own, one message per round and none per step, over the in-process rate: what two processes
+  of env stepping reach on this machine without any synchronisation, the ceiling of every vector
+  env here (a VM's two vCPUs need not give twice one's speed);
 - ``harness_local_episodes_per_s``, ``harness_ray_episodes_per_s`` and ``ray_over_local``: the
   harness on the first ``HARNESS_EPISODES`` of ``validation`` with ``never``, 2 workers, start-up
   included (pool spawn, Ray's local instance) as a user meets it (goal >= 0.8), the fastest of
@@ -27,6 +31,7 @@ each rate is its fastest round.  Every round's rate is in ``scale_rounds``.
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import tempfile
 import time
 
@@ -34,7 +39,7 @@ import numpy as np
 
 from eval.rounds import fastest, interleaved_rounds
 from handover_gym.env import ShadowHandoverEnv
-from handover_gym.vector import BatchedVectorEnv, make_env_fn
+from handover_gym.vector import START_METHOD, BatchedVectorEnv, make_env_fn
 
 ENV_ID = "handover_gym/ShadowHandover-v1"
 OBJECT = {"shape": "cube"}
@@ -82,6 +87,60 @@ def vector_timer(envs, seed: int = 0):
     return timer
 
 
+def _step_block_on_request(conn, block: int) -> None:
+    """An independent stepper's process: builds ``block`` envs, warms them up, then for each
+    request of ``steps`` steps them ``steps // block`` times each and answers; None ends it."""
+    envs = [make_env_fn(ENV_ID, object=OBJECT)() for _ in range(block)]
+    for i, env in enumerate(envs):
+        env.reset(seed=i)
+    for _ in range(WARMUP_STEPS):
+        for env in envs:
+            env.step(0)
+    conn.send("ready")
+    while (steps := conn.recv()) is not None:
+        for _ in range(steps // block):
+            for env in envs:
+                _, _, terminated, truncated, _ = env.step(0)
+                if terminated or truncated:
+                    env.reset()
+        conn.send("done")
+
+
+class IndependentSteppers:
+    """``processes`` processes of ``block`` envs each that step on their own (``_step_block_on_request``)."""
+
+    def __init__(self, processes: int, block: int):
+        context = mp.get_context(START_METHOD)
+        self.num_envs, self._conns, self._processes = processes * block, [], []
+        for _ in range(processes):
+            parent, child = context.Pipe()
+            process = context.Process(target=_step_block_on_request, args=(child, block), daemon=True)
+            process.start()
+            self._conns.append(parent)
+            self._processes.append(process)
+        for conn in self._conns:
+            conn.recv()
+
+    def timer(self):
+        """A timer of ``ROUND_STEPS`` env steps shared among the processes, all started at once;
+        the rate is over the wall time until the last one is done."""
+        def timer() -> float:
+            start = time.perf_counter()
+            for conn in self._conns:
+                conn.send(ROUND_STEPS // len(self._conns))
+            for conn in self._conns:
+                conn.recv()
+            return ROUND_STEPS / (time.perf_counter() - start)
+
+        return timer
+
+    def close(self) -> None:
+        for conn in self._conns:
+            conn.send(None)
+        for process in self._processes:
+            process.join(timeout=5)
+
+
 def harness_timer(backend: str):
     """A timer of the harness playing ``never`` on the first ``HARNESS_EPISODES`` of ``validation``
     with 2 workers on ``backend``, start-up included (episodes per second)."""
@@ -112,10 +171,11 @@ def run_scale_bench() -> dict:
         "batched2_blocking": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2, poll_s=0.0),
         "batched2_4_per_worker": BatchedVectorEnv([fn] * 8, num_workers=2),
         "batched1": BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1),
+        "independent2": IndependentSteppers(2, ENVS_PER_WORKER),
     }
+    makers = {"inprocess": inprocess_timer, "independent2": IndependentSteppers.timer}
     try:
-        timers = {name: (inprocess_timer if name == "inprocess" else vector_timer)(env)
-                  for name, env in envs.items()}
+        timers = {name: makers.get(name, vector_timer)(env) for name, env in envs.items()}
         env_rounds = interleaved_rounds(timers, ROUNDS)
     finally:
         for env in envs.values():
@@ -132,7 +192,8 @@ def run_scale_bench() -> dict:
 
 def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, list[float]]) -> dict:
     """The figures from every round's rates: env steps/s per env (``inprocess``, ``async1``,
-    ``async2``, ``batched2``, ``batched2_blocking``, ``batched2_4_per_worker``, ``batched1``) and harness episodes/s per
+    ``async2``, ``batched2``, ``batched2_blocking``, ``batched2_4_per_worker``, ``batched1``,
+    ``independent2``) and harness episodes/s per
     backend (``local``, and ``ray`` if measured); each rate its fastest round."""
     rate, episodes_per_s = fastest(env_rounds), fastest(harness_rounds)
     inprocess = rate["inprocess"]
@@ -146,6 +207,7 @@ def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, 
         "batched2_blocking_over_inprocess": rate["batched2_blocking"] / inprocess,
         "batched2_4_per_worker_over_inprocess": rate["batched2_4_per_worker"] / inprocess,
         "batched_per_worker_over_inprocess": rate["batched1"] / inprocess,
+        "independent2_over_inprocess": rate["independent2"] / inprocess,
         "envs_per_worker": ENVS_PER_WORKER,
         "harness_local_episodes_per_s": episodes_per_s["local"],
     }

@@ -45,7 +45,8 @@ def test_scale_figures_divide_the_fastest_rounds_and_keep_every_round():
 
     env_rounds = {"inprocess": [100.0, 200.0, 150.0], "async1": [50.0, 40.0, 60.0], "async2": [90.0, 120.0, 80.0],
                   "batched2": [300.0, 260.0, 370.0], "batched2_blocking": [250.0, 200.0, 240.0],
-                  "batched2_4_per_worker": [280.0, 290.0, 250.0], "batched1": [180.0, 170.0, 150.0]}
+                  "batched2_4_per_worker": [280.0, 290.0, 250.0], "batched1": [180.0, 170.0, 150.0],
+                  "independent2": [390.0, 380.0, 300.0]}
     harness_rounds = {"local": [4.0, 5.0, 4.5], "ray": [4.5, 3.0, 4.0]}
     figures = scale_figures(env_rounds, harness_rounds)
     assert figures["inprocess_steps_per_s"] == 200.0
@@ -53,6 +54,7 @@ def test_scale_figures_divide_the_fastest_rounds_and_keep_every_round():
     assert figures["batched2_blocking_over_inprocess"] == pytest.approx(1.25)
     assert figures["batched2_4_per_worker_over_inprocess"] == pytest.approx(1.45)
     assert figures["batched_per_worker_over_inprocess"] == pytest.approx(0.9)
+    assert figures["independent2_over_inprocess"] == pytest.approx(1.95)
     assert figures["async2_over_inprocess"] == pytest.approx(0.6) and figures["vec2_speedup"] == pytest.approx(2.0)
     assert figures["ray_over_local"] == pytest.approx(0.9)
     assert figures["scale_rounds"]["batched2_steps_per_s"] == env_rounds["batched2"]
