@@ -200,6 +200,33 @@ def _estimate_kernel(pdc_delta_counts, electrode_delta_counts, e_m_counts, pa_pe
         weight_sum[j] = wsum
 
 
+@numba.njit(cache=True)
+def _sample_estimate_kernel(pos_E, force_E, valid, skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m,
+                            shear_shift_half_force_N, decay_length_m, drop_max_counts, drop_force_scale_N,
+                            base_counts, warmup_fraction, thermal_swing_counts, random_walk_counts, standard_normal,
+                            step_std_counts, pdc_counts_per_N, rest_pdc_counts, rest_electrode_counts, e_m_counts,
+                            pa_per_count, normal_load_N, electrode_drop_counts, counts, estimate_E, centre_E,
+                            weight_sum):
+    """One sample of n sensors from their contacts to the paper's estimate, in one compiled call:
+    the skin response (``_deformation_kernel``), the raw counts (``_counts_kernel``, into
+    ``counts``), the tare (counts minus the rest levels) and Eq. 1-2 on it (``_estimate_kernel``,
+    into the last three arguments).  The same arithmetic as ``BioTacArray.sample_unchecked``,
+    ``tared`` and ``estimate_force_E`` one after the other."""
+    _deformation_kernel(pos_E, force_E, valid, skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m,
+                        shear_shift_half_force_N, ELECTRODE_POS_E, decay_length_m, drop_max_counts,
+                        drop_force_scale_N, normal_load_N, electrode_drop_counts)
+    _counts_kernel(base_counts, warmup_fraction, thermal_swing_counts, random_walk_counts, standard_normal,
+                   step_std_counts, pdc_counts_per_N, normal_load_N, electrode_drop_counts, counts)
+    n, n_electrodes = rest_electrode_counts.shape
+    pdc_delta_counts, electrode_delta_counts = np.empty(n), np.empty((n, n_electrodes))
+    for j in range(n):
+        pdc_delta_counts[j] = counts[j, 0] - rest_pdc_counts[j]
+        for e in range(n_electrodes):
+            electrode_delta_counts[j, e] = counts[j, 1 + e] - rest_electrode_counts[j, e]
+    _estimate_kernel(pdc_delta_counts, electrode_delta_counts, e_m_counts, pa_per_count, ELECTRODE_DISC_AREA_M2,
+                     ELECTRODE_NORMAL_E, ELECTRODE_POS_E, estimate_E, centre_E, weight_sum)
+
+
 def contact_weights(electrode_delta_counts: np.ndarray, e_m: float = -400.0) -> np.ndarray:
     """Scale factors lambda_i (..., 19) of paper Eq. 1 from electrode changes ē_i relative to rest.
 
@@ -397,6 +424,7 @@ class BioTacArray:
         self._dt_s = 1.0 / params.sample_rate_hz
         self._normal_load_N = np.empty(n_sensors)  # kernel outputs, reused every sample
         self._electrode_drop_counts = np.empty((n_sensors, N_ELECTRODES))
+        self._standard_normal = np.empty((2, n_sensors, 1 + N_ELECTRODES))  # a sample's draws, reused
         # Channel 0 is the PDC, channels 1..19 the electrodes; (n, 20) arrays hold all of them.
         # _step_std_counts[0] scales the measurement noise, [1] the random-walk step, of every channel.
         self._step_std_counts = np.empty((2, 1, 1 + N_ELECTRODES))
@@ -484,13 +512,42 @@ class BioTacArray:
                             p.electrode_drop_max_counts, p.electrode_drop_force_scale_N, normal_load_N,
                             electrode_drop_counts)
 
-        self._n_samples_since_reset += 1
-        warmup_fraction = -math.expm1(-self.time_s / p.warmup_time_constant_s)
         counts = np.empty((self.n_sensors, 1 + N_ELECTRODES))
-        _counts_kernel(self._base_counts, warmup_fraction, self._thermal_swing_counts, self._random_walk_counts,
-                       self._rng.standard_normal((2, self.n_sensors, 1 + N_ELECTRODES)), self._step_std_counts,
-                       p.pdc_counts_per_N, normal_load_N, electrode_drop_counts, counts)
+        _counts_kernel(self._base_counts, self._advance_clock(), self._thermal_swing_counts, self._random_walk_counts,
+                       self._draw_noise(), self._step_std_counts, p.pdc_counts_per_N, normal_load_N,
+                       electrode_drop_counts, counts)
         return BioTacReading(pdc_counts=counts[:, 0], electrode_counts=counts[:, 1:])
+
+    def sample_estimate_unchecked(self, contact_pos_E: np.ndarray, contact_force_E: np.ndarray,
+                                  contact_valid: np.ndarray) -> tuple[BioTacReading, np.ndarray, np.ndarray,
+                                                                      np.ndarray]:
+        """``sample_unchecked``, ``tared`` and the paper's estimate (Eq. 1-2, ``estimate_force_E``)
+        in one compiled call (``_sample_estimate_kernel``): (reading, force of the object on each
+        skin (n, 3) N in E, the λ-weighted electrode centre (n, 3) m in E, Σ λ_i (n,))."""
+        if self.rest_pdc_counts is None or self.rest_electrode_counts is None:
+            raise RuntimeError("call tare() after reset() before sample_estimate_unchecked()")
+        p, n = self.params, self.n_sensors
+        counts, weight_sum = np.empty((n, 1 + N_ELECTRODES)), np.empty(n)
+        force_E, centre_E = np.empty((n, 3)), np.empty((n, 3))
+        _sample_estimate_kernel(contact_pos_E, contact_force_E, contact_valid, self.skin_radius_m,
+                                self.skin_axis_x_min_m, self.skin_axis_x_max_m, p.shear_shift_max_m,
+                                p.shear_shift_half_force_N, p.electrode_drop_decay_length_m,
+                                p.electrode_drop_max_counts, p.electrode_drop_force_scale_N, self._base_counts,
+                                self._advance_clock(), self._thermal_swing_counts, self._random_walk_counts,
+                                self._draw_noise(), self._step_std_counts, p.pdc_counts_per_N,
+                                self.rest_pdc_counts, self.rest_electrode_counts, p.e_m_counts, p.pdc_pa_per_count,
+                                self._normal_load_N, self._electrode_drop_counts, counts, force_E, centre_E,
+                                weight_sum)
+        return BioTacReading(pdc_counts=counts[:, 0], electrode_counts=counts[:, 1:]), force_E, centre_E, weight_sum
+
+    def _advance_clock(self) -> float:
+        """Advance the sensor clock by one sample; the warm-up's progress then, 1 - exp(-t / tau)."""
+        self._n_samples_since_reset += 1
+        return -math.expm1(-self.time_s / self.params.warmup_time_constant_s)
+
+    def _draw_noise(self) -> np.ndarray:
+        """A sample's standard normals (2, n, 20): the white noise, then the random walk's step."""
+        return self._rng.standard_normal(out=self._standard_normal)
 
     def tare(self, n_samples: int = 50) -> None:
         """Record rest levels as the mean of ``n_samples`` contact-free samples (advances the clock).

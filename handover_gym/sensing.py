@@ -20,15 +20,11 @@ import numpy as np
 
 from handover_gym import hand
 from handover_gym.biotac import (
-    ELECTRODE_DISC_AREA_M2,
-    ELECTRODE_NORMAL_E,
-    ELECTRODE_POS_E,
     SKIN_AXIS_X_M,
     SKIN_RADIUS_M,
     BioTacArray,
     BioTacParams,
     BioTacReading,
-    _estimate_kernel,
     project_onto_skin,
 )
 from handover_gym.world import CONTACTS_PER_SKIN, PAD_POINT_E, World
@@ -86,14 +82,15 @@ def _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, site_xmat, s
                                                     SKIN_RADIUS_M, SKIN_AXIS_X_M[0], SKIN_AXIS_X_M[1])
         else:
             sx, sy, sz = pad_point_E[0], pad_point_E[1], pad_point_E[2]
-        finger_on_object_W = np.zeros(3)
         for i in range(3):
             points_W[j, i] = origin_W[i] + rot_E[i, 0] * sx + rot_E[i, 1] * sy + rot_E[i, 2] * sz
-            finger_on_object_W[i] = -(rot_E[i, 0] * object_on_tip_E[j, 0] + rot_E[i, 1] * object_on_tip_E[j, 1]
-                                      + rot_E[i, 2] * object_on_tip_E[j, 2])
+        ox, oy, oz = object_on_tip_E[j, 0], object_on_tip_E[j, 1], object_on_tip_E[j, 2]
+        # the finger's force on the object, world frame (the object's on the tip, turned and negated)
+        fx = -(rot_E[0, 0] * ox + rot_E[0, 1] * oy + rot_E[0, 2] * oz)
+        fy = -(rot_E[1, 0] * ox + rot_E[1, 1] * oy + rot_E[1, 2] * oz)
+        fz = -(rot_E[2, 0] * ox + rot_E[2, 1] * oy + rot_E[2, 2] * oz)
         for k in range(3):
-            forces_B[j, k] = (finger_on_object_W[0] * palm_rot_W[0, k] + finger_on_object_W[1] * palm_rot_W[1, k]
-                              + finger_on_object_W[2] * palm_rot_W[2, k])
+            forces_B[j, k] = fx * palm_rot_W[0, k] + fy * palm_rot_W[1, k] + fz * palm_rot_W[2, k]
 
 
 class ContactEstimate(NamedTuple):
@@ -141,6 +138,9 @@ class BioTacForceSource:
         self.last_force_E = np.zeros((3, 3))  # force of the object on each fingertip, frame E (sensor's sign)
         self.last_estimate: ContactEstimate | None = None
         self._contacts_adr: np.ndarray | None = None
+        # the latest sample's contacts in E (points, forces, validity; see ``contacts_E``), reused
+        self._contacts_E = (np.empty((3, CONTACTS_PER_SKIN, 3)), np.empty((3, CONTACTS_PER_SKIN, 3)),
+                            np.empty((3, CONTACTS_PER_SKIN), dtype=np.bool_))
 
     def reset(self, world: World, rng: np.random.Generator) -> None:
         """New per-episode sensor state from ``rng``, then the tare at rest (paper Sec. III)."""
@@ -152,24 +152,20 @@ class BioTacForceSource:
 
     def contacts_E(self, world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each skin's contacts in its own BioTac frame: points (3, C, 3) m, forces of the object on
-        the skin (3, C, 3) N, validity (3, C) (see ``_sensor_frames_kernel``)."""
+        the skin (3, C, 3) N, validity (3, C) (see ``_sensor_frames_kernel``), in buffers that the
+        next call overwrites."""
         d = world.data
-        points_E, forces_E = np.empty((3, CONTACTS_PER_SKIN, 3)), np.empty((3, CONTACTS_PER_SKIN, 3))
-        valid = np.empty((3, CONTACTS_PER_SKIN), dtype=np.bool_)
+        points_E, forces_E, valid = self._contacts_E
         _sensor_frames_kernel(d.sensordata, self._contacts_adr, self._net_idx, d.site_xmat, d.site_xpos,
                               self._site_ids, points_E, forces_E, valid)
-        return points_E, forces_E, valid
+        return self._contacts_E
 
     def measure(self, world: World) -> ContactEstimate:
-        reading = self.sensors.sample_unchecked(*self.contacts_E(world))
-        pdc_delta, electrode_delta = self.sensors.tared(reading)
-        object_on_tip_E, centre_E, weight_sum = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
-        p = self.params
-        _estimate_kernel(pdc_delta, electrode_delta, p.e_m_counts, p.pdc_pa_per_count, ELECTRODE_DISC_AREA_M2,
-                         ELECTRODE_NORMAL_E, ELECTRODE_POS_E, object_on_tip_E, centre_E, weight_sum)
+        reading, object_on_tip_E, centre_E, weight_sum = self.sensors.sample_estimate_unchecked(*self.contacts_E(world))
+        d = world.data
         forces_B, points_W = np.empty((3, 3)), np.empty((3, 3))
-        _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, world.data.site_xmat, world.data.site_xpos,
-                                 self._site_ids, world.palm_rot_W, PAD_POINT_E, forces_B, points_W)
+        _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, d.site_xmat, d.site_xpos, self._site_ids,
+                                 world.palm_rot_W, PAD_POINT_E, forces_B, points_W)
         self.last_reading, self.last_force_E = reading, object_on_tip_E
         self.last_estimate = ContactEstimate(forces_B, points_W)
         return self.last_estimate
