@@ -73,23 +73,39 @@ SLIP_OUT_M = 0.02
 GRIP_DEMAND_FRACTION = 0.9
 
 
-def _rotation_angle_about(axis_W: np.ndarray, rot_now: np.ndarray, rot_onset: np.ndarray) -> float:
-    """Angle (rad) of the rotation from ``rot_onset`` to ``rot_now`` about ``axis_W`` (|angle| < 90°)."""
-    rel = rot_now @ rot_onset.T
-    vee = 0.5 * np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
-    return math.asin(max(-1.0, min(1.0, float(vee @ axis_W))))
+@numba.njit(cache=True)
+def _half_vee(rel: np.ndarray) -> np.ndarray:
+    """½ vee(R − Rᵀ) of a rotation R (3,): its axis times the sine of its angle."""
+    return np.array([0.5 * (rel[2, 1] - rel[1, 2]), 0.5 * (rel[0, 2] - rel[2, 0]), 0.5 * (rel[1, 0] - rel[0, 1])])
+
+
+def _rotation_angle_about(axis_W: np.ndarray, rot_now: np.ndarray, rot_onset_T: np.ndarray) -> float:
+    """Angle (rad) of the rotation from the onset (``rot_onset_T``, its transpose) to ``rot_now``
+    about ``axis_W`` (|angle| < 90°)."""
+    return math.asin(max(-1.0, min(1.0, float(_half_vee(rot_now @ rot_onset_T) @ axis_W))))
 
 
 @numba.njit(cache=True)
-def _grip_setpoint_kernel(onset_pos_W, level_N, axis_W, is_pull, lift_N, ctrl, actuator_id):
-    """The person's hand set-point during a grip (world, m), into ``ctrl``: the onset position plus
-    the demanded force over the arm's stiffness, the demand being ``level_N`` along ``axis_W`` and,
-    during a pull, ``lift_N`` upwards (the weight the receiver takes)."""
+def _write_push_kernel(magnitude, axis_W, is_torque, accumulate, wrench_W):
+    """Event push ``magnitude · axis_W`` as a force (a torque when ``is_torque``) at the object's
+    centre, the other half zero, into the wrench (6,): written, or added when ``accumulate``
+    (several pushes at once: their sum)."""
+    offset = 3 if is_torque else 0
+    for i in range(6):
+        value = magnitude * axis_W[i - offset] if offset <= i < offset + 3 else 0.0
+        wrench_W[i] = wrench_W[i] + value if accumulate else value
+
+
+@numba.njit(cache=True)
+def _grip_setpoint_kernel(onset_pos_W, level_N, axis_W, is_pull, lift_N, setpoint_W):
+    """The person's hand set-point during a grip (world, m), into ``setpoint_W`` (3,): the onset
+    position plus the demanded force over the arm's stiffness, the demand being ``level_N`` along
+    ``axis_W`` and, during a pull, ``lift_N`` upwards (the weight the receiver takes)."""
     for i in range(3):
         demand_N = level_N * axis_W[i]
         if is_pull and i == 2:
             demand_N += lift_N
-        ctrl[actuator_id[i]] = onset_pos_W[i] + demand_N / PERSON_STIFFNESS_N_PER_M
+        setpoint_W[i] = onset_pos_W[i] + demand_N / PERSON_STIFFNESS_N_PER_M
 
 
 class Person:
@@ -106,7 +122,8 @@ class Person:
         self._push_windows = tuple((k, e, e.start, e.end, e.is_torque) for k, e in enumerate(self.pushes))
         self._grip_windows = tuple((e.start, e.end, e) for e in self.grips)
         self.weight_N = world.object_spec.mass * GRAVITY_M_PER_S2
-        # event index -> object position and orientation at the push's onset, push axis (world)
+        # event index -> the object's position and the transpose of its orientation at the push's
+        # onset, the push axis (world)
         self.push_onset_pose: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.grip: PerturbationEvent | None = None  # the grip event the hand is playing
         self.grip_onset_pos_W = np.zeros(3)  # person-hand joint position when it closed
@@ -131,8 +148,7 @@ class Person:
     @property
     def holding(self) -> bool:
         """The person's grip is closed on the object (it may still be too weak to carry it)."""
-        w = self.world
-        return bool(w.data.eq_active[w.person_grip_eq_id])
+        return bool(self.world.person_grip_active[0])
 
     @property
     def can_carry(self) -> bool:
@@ -154,13 +170,15 @@ class Person:
 
     def apply(self, t: float) -> None:
         """Set the person's forces (and, during a grip, the hand's set-point and capacity) for ``t``."""
-        w, d = self.world, self.world.data
-        wrench_W = None
+        w = self.world
+        pushing = False
         for k, event, start, end, is_torque in self._push_windows:
             if start <= t < end:
-                push_W = self._push_wrench_W(k, event, is_torque, t)
-                wrench_W = push_W if wrench_W is None else wrench_W + push_W
-        w.object_wrench_W[:] = 0.0 if wrench_W is None else wrench_W
+                magnitude, axis_W = self._push(k, event, is_torque, t)
+                _write_push_kernel(magnitude, axis_W, is_torque, pushing, w.object_wrench_W)
+                pushing = True
+        if not pushing:
+            w.object_wrench_W[:] = 0.0
         event = self.grip_event_at(t)
         if event is not self.grip:
             self._open()
@@ -169,7 +187,7 @@ class Person:
                 self._close(event)
         if event is None or self.grip_lost:
             return
-        pad_slip_m = d.qpos[w.person_pad_qpos_adr]
+        pad_slip_m = w.person_pad_slip_m
         if math.sqrt(float(pad_slip_m.dot(pad_slip_m))) > SLIP_OUT_M:
             self.grip_lost = True
             self._open()
@@ -181,31 +199,27 @@ class Person:
             self._capacity_in_model_N = self.capacity_N
         is_pull = event.is_pull
         lift_N = self.weight_N * event.transfer(t) if is_pull else 0.0  # the receiver takes the weight
-        _grip_setpoint_kernel(self.grip_onset_pos_W, event.level(t), self.grip_axis_W, is_pull, lift_N, d.ctrl,
-                              w.person_actuator_id)
+        _grip_setpoint_kernel(self.grip_onset_pos_W, event.level(t), self.grip_axis_W, is_pull, lift_N,
+                              w.person_ctrl)
 
-    def _push_wrench_W(self, k: int, event: PerturbationEvent, is_torque: bool, t: float) -> np.ndarray:
-        """The one-sided impedance push (or twist, ``is_torque``) of event ``k`` at ``t``, world frame."""
-        w, d = self.world, self.world.data
-        body = w.object_body_id
+    def _push(self, k: int, event: PerturbationEvent, is_torque: bool, t: float) -> tuple[float, np.ndarray]:
+        """The one-sided impedance push (or twist, ``is_torque``) of event ``k`` at ``t``: its
+        magnitude (N, or N·m) and its axis (world frame)."""
+        w = self.world
         if k not in self.push_onset_pose:
             axis_W = w.palm_rot_W @ event.unit_direction_B()
-            self.push_onset_pose[k] = (d.xpos[body].copy(), w.object_rot_W.copy(), axis_W)
-        pos_onset, rot_onset, axis_W = self.push_onset_pose[k]
-        vel = w.object_vel
-        wrench_W = np.zeros(6)
+            self.push_onset_pose[k] = (w.object_pos_W.copy(), w.object_rot_W.copy().T, axis_W)
+        pos_onset, rot_onset_T, axis_W = self.push_onset_pose[k]
         if is_torque:
             rot_now = w.object_rot_W
-            angle = _rotation_angle_about(axis_W, rot_now, rot_onset)
-            rate = float(axis_W @ (rot_now @ vel[3:]))
+            angle = _rotation_angle_about(axis_W, rot_now, rot_onset_T)
+            rate = float(axis_W @ (rot_now @ w.object_angvel))
             twist = event.level(t) - PERSON_ROT_STIFFNESS_NM_PER_RAD * angle - PERSON_ROT_DAMPING_NMS_PER_RAD * rate
-            wrench_W[3:] = max(0.0, twist) * axis_W
-        else:
-            shift = float(axis_W @ (d.xpos[body] - pos_onset))
-            rate = float(axis_W @ vel[:3])
-            push = event.level(t) - PERSON_STIFFNESS_N_PER_M * shift - PERSON_DAMPING_NS_PER_M * rate
-            wrench_W[:3] = max(0.0, push) * axis_W
-        return wrench_W
+            return max(0.0, twist), axis_W
+        shift = float(axis_W @ (w.object_pos_W - pos_onset))
+        rate = float(axis_W @ w.object_vel[:3])
+        push = event.level(t) - PERSON_STIFFNESS_N_PER_M * shift - PERSON_DAMPING_NS_PER_M * rate
+        return max(0.0, push), axis_W
 
     def _close(self, event: PerturbationEvent) -> None:
         """The person's hand reaches the object's centre, matches its velocity, and closes (with

@@ -126,6 +126,13 @@ def _skin_truth_kernel(sensordata, netforce_force_idx, netforce_found_idx) -> tu
     return peak_sq, touching
 
 
+def _as_slice(indices: np.ndarray) -> slice:
+    """The slice of consecutive ``indices`` (so that a view, not a copy, reads or writes them)."""
+    if not np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
+        raise AssertionError(f"indices are not consecutive: {indices}")
+    return slice(int(indices[0]), int(indices[-1]) + 1)
+
+
 @dataclass(frozen=True)
 class FingerIndex:
     """Where finger j's quantities live in the model (actuated joints only)."""
@@ -273,13 +280,18 @@ class World:
         self._warning_number = self.data.warning.number
         self._qacc = self.data.qacc
         self._palm_rot_W = self.data.xmat[self.palm_body_id].reshape(3, 3)
+        self._palm_rot_W_T = self._palm_rot_W.T  # world to B
         self._palm_pos_W = self.data.xpos[self.palm_body_id]
-        self._object_pos_W = self.data.xpos[self.object_body_id]
+        self.object_pos_W = self.data.xpos[self.object_body_id]  # (3,): the object's centre (world)
         self.object_rot_W = self.data.xmat[self.object_body_id].reshape(3, 3)  # object frame to world
         self.object_vel = self.data.qvel[self.object_dof_adr:self.object_dof_adr + 6]  # free joint: linear (world), angular (local)
+        self.object_angvel = self.object_vel[3:]  # (3,): the object's angular velocity (object frame)
         self.object_wrench_W = self.data.xfrc_applied[self.object_body_id]  # (6,): force, torque at its centre
-        self._dof_frictionloss = m.dof_frictionloss
-        self._actuator_forcerange = m.actuator_forcerange
+        self.person_pad_slip_m = self.data.qpos[_as_slice(self.person_pad_qpos_adr)]  # (3,): pad in the hand
+        self.person_ctrl = self.data.ctrl[_as_slice(self.person_actuator_id)]  # (3,): the hand's set-point
+        self.person_grip_active = self.data.eq_active[self.person_grip_eq_id:self.person_grip_eq_id + 1]  # (1,)
+        self._person_pad_frictionloss = m.dof_frictionloss[_as_slice(self.person_pad_dof_adr)]
+        self._person_forcerange = m.actuator_forcerange[_as_slice(self.person_actuator_id)]
         # Gather indices into sensordata / site arrays, so each reading is one numpy operation.
         netforce_adr = np.array([f.netforce_adr for f in self.fingers])
         self._netforce_found_idx = netforce_adr
@@ -412,7 +424,7 @@ class World:
         """(10,): Σ_j J_j(q_j)ᵀ F_j, the joint torques with which the three fingers exert the forces
         ``forces_B`` (3, 3; palm frame) at the skin points ``points_W`` (3, 3; world), stacked in
         ``finger_slice`` order.  Computed as J_Wᵀ (R F_B), one ``mj_jac`` per finger."""
-        forces_W = forces_B @ self._palm_rot_W.T
+        forces_W = forces_B @ self._palm_rot_W_T
         torque = np.empty(len(self.finger_actuator_id))
         jacp, m, d = self._jacp, self.model, self.data
         for j, (body_id, jacp_finger, finger_slice) in enumerate(self._finger_jacobian_views):
@@ -424,11 +436,11 @@ class World:
         """The receiver's grip holds up to ``capacity_N`` in any direction: the pad's three
         frictional axes each hold ``capacity_N / sqrt(3)``, so the transmitted force's norm never
         exceeds ``capacity_N`` (and reaches it along a diagonal; along one axis it is 58 %)."""
-        self._dof_frictionloss[self.person_pad_dof_adr] = capacity_N / _SQRT_3
+        self._person_pad_frictionloss[:] = capacity_N / _SQRT_3
 
     def set_person_force_limit(self, limit_N: float) -> None:
         """The person's arm pushes or pulls with at most ``limit_N`` along each axis."""
-        self._actuator_forcerange[self.person_actuator_id] = (-limit_N, limit_N)
+        self._person_forcerange[:] = (-limit_N, limit_N)
 
     def grip_force_W(self) -> np.ndarray:
         """(3,): the force the person's grip exerts on the object now (world, N); zero when open.
@@ -443,7 +455,7 @@ class World:
         return -d.efc_force[rows].copy()
 
     def object_pos_B(self) -> np.ndarray:
-        return self._palm_rot_W.T @ (self._object_pos_W - self._palm_pos_W)
+        return self._palm_rot_W_T @ (self.object_pos_W - self._palm_pos_W)
 
     def finger_qpos(self) -> np.ndarray:
         return self.data.qpos[self.finger_qpos_adr]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from handover_gym.scenarios import PerturbationEvent
-from handover_gym.person import GRIP_DEMAND_FRACTION
+from handover_gym.person import GRIP_DEMAND_FRACTION, Person
 from handover_gym.world import PhysicsInstability
 
 
@@ -58,3 +58,22 @@ def test_exploding_force_raises_physics_instability(cube_session):
     with pytest.raises(PhysicsInstability) as err:
         world.step(10)
     assert "t=" in err.value.reason
+
+
+def test_pushes_at_the_same_time_add_their_wrenches(cube_session):
+    cube_session.reset(np.random.default_rng(0), [])
+    world = cube_session.world
+    push, lateral, twist = (PerturbationEvent(kind, start=0.0, duration=1.0, magnitude=magnitude)
+                            for kind, magnitude in (("push", 2.0), ("lateral_left", 1.5), ("rotate_cw", 0.05)))
+
+    def wrench_W(events):
+        person = Person(world, events)
+        person.reset()
+        person.apply(0.5)  # mid-event, the object where it was at the onset: each near its magnitude
+        return world.object_wrench_W.copy()
+
+    alone = [wrench_W([event]) for event in (push, lateral, twist)]
+    np.testing.assert_allclose([np.linalg.norm(w) for w in alone], [2.0, 1.5, 0.05], rtol=0.01)  # the damping
+    assert not alone[0][3:].any() and not alone[2][:3].any()  # a force, a torque
+    np.testing.assert_array_equal(wrench_W([push, lateral, twist]), alone[0] + alone[1] + alone[2])
+    assert not wrench_W([]).any()
