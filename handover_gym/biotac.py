@@ -200,30 +200,40 @@ def _estimate_kernel(pdc_delta_counts, electrode_delta_counts, e_m_counts, pa_pe
         weight_sum[j] = wsum
 
 
+# The packed inputs of ``_sample_estimate_kernel`` (one array each, so that a sample passes a
+# dozen arrays to compiled code rather than thirty: each argument costs about 0.1 us to pass).
+# ``BioTacArray._constants``: the skin and signal parameters, in this order.
+_CONSTANTS = ("skin_radius_m", "skin_x_min_m", "skin_x_max_m", "shear_shift_max_m", "shear_shift_half_force_N",
+              "decay_length_m", "drop_max_counts", "drop_force_scale_N", "pdc_counts_per_N", "e_m_counts",
+              "pa_per_count")
+# ``BioTacArray._state`` (6, n, 20), per channel: the rest level, the warm-up's thermal swing, the
+# random walk, the tare, the white noise's and the random walk step's standard deviations.
+_BASE, _THERMAL_SWING, _RANDOM_WALK, _TARE, _STEP_STD = 0, 1, 2, 3, slice(4, 6)
+
+
 @numba.njit(cache=True)
-def _sample_estimate_kernel(pos_E, force_E, valid, skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m,
-                            shear_shift_half_force_N, decay_length_m, drop_max_counts, drop_force_scale_N,
-                            base_counts, warmup_fraction, thermal_swing_counts, random_walk_counts, standard_normal,
-                            step_std_counts, pdc_counts_per_N, rest_pdc_counts, rest_electrode_counts, e_m_counts,
-                            pa_per_count, normal_load_N, electrode_drop_counts, counts, estimate_E, centre_E,
-                            weight_sum):
+def _sample_estimate_kernel(pos_E, force_E, valid, constants, state, standard_normal, warmup_fraction, counts,
+                            estimate_E, centre_E, weight_sum):
     """One sample of n sensors from their contacts to the paper's estimate, in one compiled call:
     the skin response (``_deformation_kernel``), the raw counts (``_counts_kernel``, into
     ``counts``), the tare (counts minus the rest levels) and Eq. 1-2 on it (``_estimate_kernel``,
-    into the last three arguments).  The same arithmetic as ``BioTacArray.sample_unchecked``,
-    ``tared`` and ``estimate_force_E`` one after the other."""
-    _deformation_kernel(pos_E, force_E, valid, skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m,
-                        shear_shift_half_force_N, ELECTRODE_POS_E, decay_length_m, drop_max_counts,
-                        drop_force_scale_N, normal_load_N, electrode_drop_counts)
-    _counts_kernel(base_counts, warmup_fraction, thermal_swing_counts, random_walk_counts, standard_normal,
-                   step_std_counts, pdc_counts_per_N, normal_load_N, electrode_drop_counts, counts)
-    n, n_electrodes = rest_electrode_counts.shape
-    pdc_delta_counts, electrode_delta_counts = np.empty(n), np.empty((n, n_electrodes))
+    into ``estimate_E``, ``centre_E``, ``weight_sum``).  The same arithmetic as
+    ``BioTacArray.sample_unchecked``, ``tared`` and ``estimate_force_E`` one after the other;
+    ``constants`` and ``state`` are packed as ``_CONSTANTS`` and ``_state`` say."""
+    n, n_channels = counts.shape
+    normal_load_N, electrode_drop_counts = np.empty(n), np.empty((n, n_channels - 1))
+    _deformation_kernel(pos_E, force_E, valid, constants[0], constants[1], constants[2], constants[3], constants[4],
+                        ELECTRODE_POS_E, constants[5], constants[6], constants[7], normal_load_N,
+                        electrode_drop_counts)
+    _counts_kernel(state[_BASE], warmup_fraction, state[_THERMAL_SWING], state[_RANDOM_WALK], standard_normal,
+                   state[4:6, :1], constants[8], normal_load_N, electrode_drop_counts, counts)
+    tare = state[_TARE]
+    pdc_delta_counts, electrode_delta_counts = np.empty(n), np.empty((n, n_channels - 1))
     for j in range(n):
-        pdc_delta_counts[j] = counts[j, 0] - rest_pdc_counts[j]
-        for e in range(n_electrodes):
-            electrode_delta_counts[j, e] = counts[j, 1 + e] - rest_electrode_counts[j, e]
-    _estimate_kernel(pdc_delta_counts, electrode_delta_counts, e_m_counts, pa_per_count, ELECTRODE_DISC_AREA_M2,
+        pdc_delta_counts[j] = counts[j, 0] - tare[j, 0]
+        for e in range(n_channels - 1):
+            electrode_delta_counts[j, e] = counts[j, 1 + e] - tare[j, 1 + e]
+    _estimate_kernel(pdc_delta_counts, electrode_delta_counts, constants[9], constants[10], ELECTRODE_DISC_AREA_M2,
                      ELECTRODE_NORMAL_E, ELECTRODE_POS_E, estimate_E, centre_E, weight_sum)
 
 
@@ -387,6 +397,11 @@ class BioTacReading(NamedTuple):
     pdc_counts: np.ndarray  # (n,)
     electrode_counts: np.ndarray  # (n, 19)
 
+    @classmethod
+    def of_frame(cls, counts: np.ndarray) -> BioTacReading:
+        """The reading of a frame of counts (n, 20: PDC, then the 19 electrodes), as views of it."""
+        return cls(pdc_counts=counts[:, 0], electrode_counts=counts[:, 1:])
+
 
 class BioTacArray:
     """n simulated BioTacs (default 3: thumb, first finger, middle finger).
@@ -425,14 +440,24 @@ class BioTacArray:
         self._normal_load_N = np.empty(n_sensors)  # kernel outputs, reused every sample
         self._electrode_drop_counts = np.empty((n_sensors, N_ELECTRODES))
         self._standard_normal = np.empty((2, n_sensors, 1 + N_ELECTRODES))  # a sample's draws, reused
-        # Channel 0 is the PDC, channels 1..19 the electrodes; (n, 20) arrays hold all of them.
+        # Channel 0 is the PDC, channels 1..19 the electrodes; (n, 20) arrays hold all of them, each a
+        # view of one packed array (see ``_state``) that the compiled sample reads at once.
+        self._state = np.zeros((6, n_sensors, 1 + N_ELECTRODES))
+        self._base_counts, self._thermal_swing_counts = self._state[_BASE], self._state[_THERMAL_SWING]
+        self._random_walk_counts, self._tare_counts = self._state[_RANDOM_WALK], self._state[_TARE]
         # _step_std_counts[0] scales the measurement noise, [1] the random-walk step, of every channel.
-        self._step_std_counts = np.empty((2, 1, 1 + N_ELECTRODES))
+        self._step_std_counts = self._state[_STEP_STD, :1]
         self._step_std_counts[0, 0, 0] = params.noise_scale * params.pdc_noise_std_counts
         self._step_std_counts[0, 0, 1:] = params.noise_scale * params.electrode_noise_std_counts
         self._step_std_counts[1] = (
             params.drift_scale * params.drift_random_walk_std_counts_per_sqrt_s * np.sqrt(self._dt_s)
         )
+        self._state[_STEP_STD] = self._step_std_counts  # the same on every sensor
+        self._constants = np.array([self.skin_radius_m, self.skin_axis_x_min_m, self.skin_axis_x_max_m,
+                                    params.shear_shift_max_m, params.shear_shift_half_force_N,
+                                    params.electrode_drop_decay_length_m, params.electrode_drop_max_counts,
+                                    params.electrode_drop_force_scale_N, params.pdc_counts_per_N,
+                                    params.e_m_counts, params.pdc_pa_per_count])  # in _CONSTANTS' order
         self.reset(np.random.default_rng() if rng is None else rng)
 
     @property
@@ -446,12 +471,10 @@ class BioTacArray:
         n = self.n_sensors
         self._rng = rng
         self._n_samples_since_reset = 0
-        base_counts = np.empty((n, 1 + N_ELECTRODES))
-        base_counts[:, 0] = rng.uniform(p.pdc_rest_min_counts, p.pdc_rest_max_counts, size=n)
-        base_counts[:, 1:] = rng.uniform(
+        self._base_counts[:, 0] = rng.uniform(p.pdc_rest_min_counts, p.pdc_rest_max_counts, size=n)
+        self._base_counts[:, 1:] = rng.uniform(
             p.electrode_rest_min_counts, p.electrode_rest_max_counts, size=(n, N_ELECTRODES)
         )
-        self._base_counts = base_counts
         thermal_coeff_counts_per_C = np.empty((n, 1 + N_ELECTRODES))
         thermal_coeff_counts_per_C[:, 0] = p.pdc_thermal_coeff_counts_per_C
         thermal_coeff_counts_per_C[:, 1:] = rng.normal(
@@ -460,10 +483,10 @@ class BioTacArray:
         start_temp_C = rng.uniform(p.ambient_temp_C, p.steady_temp_C, size=n)
         # First-order warm-up: T(t) - T(0) = (T_steady - T(0)) (1 - exp(-t / tau)), so the thermal drift
         # of every channel is its full remaining swing times one scalar of t.
-        self._thermal_swing_counts = (
+        self._thermal_swing_counts[:] = (
             p.drift_scale * thermal_coeff_counts_per_C * (p.steady_temp_C - start_temp_C)[:, None]
         )
-        self._random_walk_counts = np.zeros((n, 1 + N_ELECTRODES))
+        self._random_walk_counts[:] = 0.0
         self.rest_pdc_counts: np.ndarray | None = None  # (n,) set by tare()
         self.rest_electrode_counts: np.ndarray | None = None  # (n, 19) set by tare()
 
@@ -516,29 +539,15 @@ class BioTacArray:
         _counts_kernel(self._base_counts, self._advance_clock(), self._thermal_swing_counts, self._random_walk_counts,
                        self._draw_noise(), self._step_std_counts, p.pdc_counts_per_N, normal_load_N,
                        electrode_drop_counts, counts)
-        return BioTacReading(pdc_counts=counts[:, 0], electrode_counts=counts[:, 1:])
+        return BioTacReading.of_frame(counts)
 
-    def sample_estimate_unchecked(self, contact_pos_E: np.ndarray, contact_force_E: np.ndarray,
-                                  contact_valid: np.ndarray) -> tuple[BioTacReading, np.ndarray, np.ndarray,
-                                                                      np.ndarray]:
-        """``sample_unchecked``, ``tared`` and the paper's estimate (Eq. 1-2, ``estimate_force_E``)
-        in one compiled call (``_sample_estimate_kernel``): (reading, force of the object on each
-        skin (n, 3) N in E, the λ-weighted electrode centre (n, 3) m in E, Σ λ_i (n,))."""
+    def sample_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """The inputs of one sample of ``_sample_estimate_kernel`` after the contacts: the packed
+        constants and state, the sample's noise (drawn now) and the warm-up's progress (the clock
+        advanced by one sample).  For a caller that runs the sample in its own kernel (``sensing``)."""
         if self.rest_pdc_counts is None or self.rest_electrode_counts is None:
-            raise RuntimeError("call tare() after reset() before sample_estimate_unchecked()")
-        p, n = self.params, self.n_sensors
-        counts, weight_sum = np.empty((n, 1 + N_ELECTRODES)), np.empty(n)
-        force_E, centre_E = np.empty((n, 3)), np.empty((n, 3))
-        _sample_estimate_kernel(contact_pos_E, contact_force_E, contact_valid, self.skin_radius_m,
-                                self.skin_axis_x_min_m, self.skin_axis_x_max_m, p.shear_shift_max_m,
-                                p.shear_shift_half_force_N, p.electrode_drop_decay_length_m,
-                                p.electrode_drop_max_counts, p.electrode_drop_force_scale_N, self._base_counts,
-                                self._advance_clock(), self._thermal_swing_counts, self._random_walk_counts,
-                                self._draw_noise(), self._step_std_counts, p.pdc_counts_per_N,
-                                self.rest_pdc_counts, self.rest_electrode_counts, p.e_m_counts, p.pdc_pa_per_count,
-                                self._normal_load_N, self._electrode_drop_counts, counts, force_E, centre_E,
-                                weight_sum)
-        return BioTacReading(pdc_counts=counts[:, 0], electrode_counts=counts[:, 1:]), force_E, centre_E, weight_sum
+            raise RuntimeError("call tare() after reset() before sampling the estimate")
+        return self._constants, self._state, self._draw_noise(), self._advance_clock()
 
     def _advance_clock(self) -> float:
         """Advance the sensor clock by one sample; the warm-up's progress then, 1 - exp(-t / tau)."""
@@ -559,8 +568,9 @@ class BioTacArray:
         no_pos_E = np.zeros((self.n_sensors, 1, 3))
         no_valid = np.zeros((self.n_sensors, 1), dtype=bool)
         readings = [self.sample(no_pos_E, no_pos_E, no_valid) for _ in range(n_samples)]
-        self.rest_pdc_counts = np.mean([r.pdc_counts for r in readings], axis=0)
-        self.rest_electrode_counts = np.mean([r.electrode_counts for r in readings], axis=0)
+        self._tare_counts[:, 0] = np.mean([r.pdc_counts for r in readings], axis=0)
+        self._tare_counts[:, 1:] = np.mean([r.electrode_counts for r in readings], axis=0)
+        self.rest_pdc_counts, self.rest_electrode_counts = self._tare_counts[:, 0], self._tare_counts[:, 1:]
 
     def tared(self, reading: BioTacReading) -> tuple[np.ndarray, np.ndarray]:
         """(pdc_delta_counts (n,), electrode_delta_counts (n, 19)) relative to the tare.

@@ -20,11 +20,13 @@ import numpy as np
 
 from handover_gym import hand
 from handover_gym.biotac import (
+    N_ELECTRODES,
     SKIN_AXIS_X_M,
     SKIN_RADIUS_M,
     BioTacArray,
     BioTacParams,
     BioTacReading,
+    _sample_estimate_kernel,
     project_onto_skin,
 )
 from handover_gym.world import CONTACTS_PER_SKIN, PAD_POINT_E, World
@@ -93,6 +95,31 @@ def _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, site_xmat, s
             forces_B[j, k] = fx * palm_rot_W[0, k] + fy * palm_rot_W[1, k] + fz * palm_rot_W[2, k]
 
 
+@numba.njit(cache=True)
+def _measure_kernel(sensordata, site_xmat, site_xpos, palm_rot_W, layout, constants, state, standard_normal,
+                    warmup_fraction, counts, object_on_tip_E, forces_B, points_W):
+    """One BioTac sample of the three fingers in one compiled call (in place into the last four
+    arguments): the contacts from ``MjData`` into the sensor frames (``_sensor_frames_kernel``),
+    the BioTac model and the paper's estimate in E (``biotac._sample_estimate_kernel``, with
+    ``BioTacArray.sample_inputs()``), then the estimate into the palm frame
+    (``_estimate_to_palm_kernel``).  ``layout`` (3, 5) holds per finger its per-contact sensor's
+    address, its ``netforce`` force indices (3) and its BioTac site.
+
+    numba's cache keys this function on this file only: after editing a kernel of ``biotac``
+    that it calls, delete ``handover_gym/__pycache__/sensing.*.nb*`` (or touch this file)."""
+    n_contacts = CONTACTS_PER_SKIN
+    points_E, forces_E = np.empty((3, n_contacts, 3)), np.empty((3, n_contacts, 3))
+    valid = np.empty((3, n_contacts), dtype=np.bool_)
+    contacts_adr, netforce_force_idx, site_ids = layout[:, 0], layout[:, 1:4], layout[:, 4]
+    _sensor_frames_kernel(sensordata, contacts_adr, netforce_force_idx, site_xmat, site_xpos, site_ids, points_E,
+                          forces_E, valid)
+    centre_E, weight_sum = np.empty((3, 3)), np.empty(3)
+    _sample_estimate_kernel(points_E, forces_E, valid, constants, state, standard_normal, warmup_fraction, counts,
+                            object_on_tip_E, centre_E, weight_sum)
+    _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, site_xmat, site_xpos, site_ids, palm_rot_W,
+                             PAD_POINT_E, forces_B, points_W)
+
+
 class ContactEstimate(NamedTuple):
     forces_B: np.ndarray  # (3, 3): force each BioTac finger exerts on the object, palm frame B, N
     points_W: np.ndarray  # (3, 3): where on each skin it acts, world frame, m
@@ -134,39 +161,43 @@ class BioTacForceSource:
     def __init__(self, params: BioTacParams = BioTacParams()):
         self.params = params
         self.sensors = BioTacArray(n_sensors=len(hand.BIOTAC_FINGERS), params=params, rng=np.random.default_rng(0))
-        self.last_reading: BioTacReading | None = None
+        self._last_counts: np.ndarray | None = None  # the latest raw frame (3, 20)
         self.last_force_E = np.zeros((3, 3))  # force of the object on each fingertip, frame E (sensor's sign)
         self.last_estimate: ContactEstimate | None = None
         self._contacts_adr: np.ndarray | None = None
-        # the latest sample's contacts in E (points, forces, validity; see ``contacts_E``), reused
-        self._contacts_E = (np.empty((3, CONTACTS_PER_SKIN, 3)), np.empty((3, CONTACTS_PER_SKIN, 3)),
-                            np.empty((3, CONTACTS_PER_SKIN), dtype=np.bool_))
+
+    @property
+    def last_reading(self) -> BioTacReading | None:
+        """The latest sample's raw readings (None before the first)."""
+        return None if self._last_counts is None else BioTacReading.of_frame(self._last_counts)
 
     def reset(self, world: World, rng: np.random.Generator) -> None:
         """New per-episode sensor state from ``rng``, then the tare at rest (paper Sec. III)."""
         self._contacts_adr = np.array([f.contacts_adr for f in world.fingers])
         self._net_idx = world.netforce_force_idx
         self._site_ids = np.array([f.biotac_site_id for f in world.fingers])
+        self._layout = np.column_stack([self._contacts_adr, self._net_idx, self._site_ids]).astype(np.int64)
         self.sensors.reset(rng)
         self.sensors.tare()
 
     def contacts_E(self, world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each skin's contacts in its own BioTac frame: points (3, C, 3) m, forces of the object on
-        the skin (3, C, 3) N, validity (3, C) (see ``_sensor_frames_kernel``), in buffers that the
-        next call overwrites."""
+        the skin (3, C, 3) N, validity (3, C) (see ``_sensor_frames_kernel``; ``measure`` computes
+        them inside its own kernel)."""
         d = world.data
-        points_E, forces_E, valid = self._contacts_E
+        points_E, forces_E = np.empty((3, CONTACTS_PER_SKIN, 3)), np.empty((3, CONTACTS_PER_SKIN, 3))
+        valid = np.empty((3, CONTACTS_PER_SKIN), dtype=np.bool_)
         _sensor_frames_kernel(d.sensordata, self._contacts_adr, self._net_idx, d.site_xmat, d.site_xpos,
                               self._site_ids, points_E, forces_E, valid)
-        return self._contacts_E
+        return points_E, forces_E, valid
 
     def measure(self, world: World) -> ContactEstimate:
-        reading, object_on_tip_E, centre_E, weight_sum = self.sensors.sample_estimate_unchecked(*self.contacts_E(world))
         d = world.data
+        counts, object_on_tip_E = np.empty((3, 1 + N_ELECTRODES)), np.empty((3, 3))
         forces_B, points_W = np.empty((3, 3)), np.empty((3, 3))
-        _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, d.site_xmat, d.site_xpos, self._site_ids,
-                                 world.palm_rot_W, PAD_POINT_E, forces_B, points_W)
-        self.last_reading, self.last_force_E = reading, object_on_tip_E
+        _measure_kernel(d.sensordata, d.site_xmat, d.site_xpos, world.palm_rot_W, self._layout,
+                        *self.sensors.sample_inputs(), counts, object_on_tip_E, forces_B, points_W)
+        self._last_counts, self.last_force_E = counts, object_on_tip_E
         self.last_estimate = ContactEstimate(forces_B, points_W)
         return self.last_estimate
 

@@ -439,23 +439,3 @@ def test_electrode_tables_are_read_only():
     with pytest.raises(ValueError):
         biotac.ELECTRODE_POS_E[0, 0] = 1.0
 
-
-def test_sample_estimate_is_sample_tare_and_estimate_bit_for_bit():
-    """The one-call path of the force source equals ``sample_unchecked``, ``tared`` and
-    ``estimate_force_E`` in turn, reading for reading (the same generator, the same drift)."""
-    contacts = [single_contact(3, PAD_POINT_E, force_E) for force_E in ((0.3, 0.0, 1.5), (0.0, -0.4, 2.5))]
-    contacts.append(single_contact(3, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
-    contacts[-1][2][:] = False  # nothing touches
-    stepwise, fused = tared_array(seed=4, n_sensors=3), tared_array(seed=4, n_sensors=3)
-    for contact in contacts * 3:
-        reading = stepwise.sample_unchecked(*contact)
-        force_E = estimate_force_E(*stepwise.tared(reading), stepwise.params)
-        fused_reading, fused_force_E, centre_E, weight_sum = fused.sample_estimate_unchecked(*contact)
-        assert np.array_equal(fused_reading.pdc_counts, reading.pdc_counts)
-        assert np.array_equal(fused_reading.electrode_counts, reading.electrode_counts)
-        assert np.array_equal(fused_force_E, force_E)
-        lam = contact_weights(stepwise.tared(reading)[1])
-        np.testing.assert_allclose(weight_sum, lam.sum(axis=1))
-        touched = weight_sum > 0
-        np.testing.assert_allclose(centre_E[touched], (lam @ ELECTRODE_POS_E)[touched] / weight_sum[touched, None])
-    assert fused.time_s == stepwise.time_s

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from handover_gym.biotac import BioTacParams
+from handover_gym.biotac import BioTacParams, estimate_force_E
 from handover_gym.grasp import close_grasp
 from handover_gym.sensing import BioTacForceSource, make_force_source
 from eval.sensor_report import write_sensor_report
@@ -97,3 +97,25 @@ def test_sensor_report_errors_are_neither_zero_nor_useless(tmp_path):
         assert 1.0 < stats["direction_error_median_deg"] < 45.0, finger
         assert stats["direction_error_p90_deg"] > stats["direction_error_median_deg"]
         assert abs(stats["magnitude_error_median_rel"]) < 0.5, finger
+
+
+def test_measure_is_the_model_the_tare_and_the_estimate_in_turn_bit_for_bit(cube_world):
+    """``measure``'s one compiled call equals ``contacts_E``, ``sample_unchecked``, ``tared`` and
+    ``estimate_force_E`` one after the other (the same generator), untouched and in a grasp."""
+    cube_world.reset_data()  # the fingers touch nothing
+    fused, stepwise = BioTacForceSource(), BioTacForceSource()
+    for source in (fused, stepwise):
+        source.reset(cube_world, np.random.default_rng(4))
+    for k in range(4):
+        if k == 1:
+            close_grasp(cube_world, np.random.default_rng(0))
+        estimate = fused.measure(cube_world)
+        reading = stepwise.sensors.sample_unchecked(*stepwise.contacts_E(cube_world))
+        force_E = estimate_force_E(*stepwise.sensors.tared(reading), stepwise.params)
+        assert np.array_equal(fused.last_reading.pdc_counts, reading.pdc_counts)
+        assert np.array_equal(fused.last_reading.electrode_counts, reading.electrode_counts)
+        assert np.array_equal(fused.last_force_E, force_E)
+        assert (np.abs(force_E).max() > 0.1) == (k > 0)  # the grasp presses every skin
+        rot_E = cube_world.data.site_xmat[cube_world.biotac_site_ids].reshape(3, 3, 3)
+        finger_on_object_W = -(rot_E @ force_E[:, :, None])[:, :, 0]
+        np.testing.assert_allclose(estimate.forces_B, finger_on_object_W @ cube_world.palm_rot_W, atol=1e-12)
