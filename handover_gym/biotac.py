@@ -202,13 +202,11 @@ def _estimate_kernel(pdc_delta_counts, electrode_delta_counts, e_m_counts, pa_pe
 
 # The packed inputs of ``_sample_estimate_kernel`` (one array each, so that a sample passes a
 # dozen arrays to compiled code rather than thirty: each argument costs about 0.1 us to pass).
-# ``BioTacArray._constants``: the skin and signal parameters, in this order.
-_CONSTANTS = ("skin_radius_m", "skin_x_min_m", "skin_x_max_m", "shear_shift_max_m", "shear_shift_half_force_N",
-              "decay_length_m", "drop_max_counts", "drop_force_scale_N", "pdc_counts_per_N", "e_m_counts",
-              "pa_per_count")
-# ``BioTacArray._state`` (6, n, 20), per channel: the rest level, the warm-up's thermal swing, the
-# random walk, the tare, the white noise's and the random walk step's standard deviations.
-_BASE, _THERMAL_SWING, _RANDOM_WALK, _TARE, _STEP_STD = 0, 1, 2, 3, slice(4, 6)
+# ``BioTacArray._constants`` holds the skin and signal parameters in the order the kernel unpacks
+# them; ``BioTacArray._state`` (6, n, 20) per channel the rest level, the warm-up's thermal swing,
+# the random walk, the tare, then (two rows from _STEP_STD) the white noise's and the random walk
+# step's standard deviations.
+_BASE, _THERMAL_SWING, _RANDOM_WALK, _TARE, _STEP_STD = 0, 1, 2, 3, 4
 
 
 @numba.njit(cache=True)
@@ -219,21 +217,25 @@ def _sample_estimate_kernel(pos_E, force_E, valid, constants, state, standard_no
     ``counts``), the tare (counts minus the rest levels) and Eq. 1-2 on it (``_estimate_kernel``,
     into ``estimate_E``, ``centre_E``, ``weight_sum``).  The same arithmetic as
     ``BioTacArray.sample_unchecked``, ``tared`` and ``estimate_force_E`` one after the other;
-    ``constants`` and ``state`` are packed as ``_CONSTANTS`` and ``_state`` say."""
+    ``constants`` and ``state`` are ``BioTacArray``'s packed arrays."""
+    (skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m, shear_shift_half_force_N, decay_length_m,
+     drop_max_counts, drop_force_scale_N, pdc_counts_per_N, e_m_counts, pa_per_count) = (
+        constants[0], constants[1], constants[2], constants[3], constants[4], constants[5], constants[6],
+        constants[7], constants[8], constants[9], constants[10])
     n, n_channels = counts.shape
     normal_load_N, electrode_drop_counts = np.empty(n), np.empty((n, n_channels - 1))
-    _deformation_kernel(pos_E, force_E, valid, constants[0], constants[1], constants[2], constants[3], constants[4],
-                        ELECTRODE_POS_E, constants[5], constants[6], constants[7], normal_load_N,
-                        electrode_drop_counts)
+    _deformation_kernel(pos_E, force_E, valid, skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m,
+                        shear_shift_half_force_N, ELECTRODE_POS_E, decay_length_m, drop_max_counts,
+                        drop_force_scale_N, normal_load_N, electrode_drop_counts)
     _counts_kernel(state[_BASE], warmup_fraction, state[_THERMAL_SWING], state[_RANDOM_WALK], standard_normal,
-                   state[4:6, :1], constants[8], normal_load_N, electrode_drop_counts, counts)
+                   state[_STEP_STD:_STEP_STD + 2, :1], pdc_counts_per_N, normal_load_N, electrode_drop_counts, counts)
     tare = state[_TARE]
     pdc_delta_counts, electrode_delta_counts = np.empty(n), np.empty((n, n_channels - 1))
     for j in range(n):
         pdc_delta_counts[j] = counts[j, 0] - tare[j, 0]
         for e in range(n_channels - 1):
             electrode_delta_counts[j, e] = counts[j, 1 + e] - tare[j, 1 + e]
-    _estimate_kernel(pdc_delta_counts, electrode_delta_counts, constants[9], constants[10], ELECTRODE_DISC_AREA_M2,
+    _estimate_kernel(pdc_delta_counts, electrode_delta_counts, e_m_counts, pa_per_count, ELECTRODE_DISC_AREA_M2,
                      ELECTRODE_NORMAL_E, ELECTRODE_POS_E, estimate_E, centre_E, weight_sum)
 
 
@@ -446,18 +448,18 @@ class BioTacArray:
         self._base_counts, self._thermal_swing_counts = self._state[_BASE], self._state[_THERMAL_SWING]
         self._random_walk_counts, self._tare_counts = self._state[_RANDOM_WALK], self._state[_TARE]
         # _step_std_counts[0] scales the measurement noise, [1] the random-walk step, of every channel.
-        self._step_std_counts = self._state[_STEP_STD, :1]
+        self._step_std_counts = self._state[_STEP_STD:_STEP_STD + 2, :1]
         self._step_std_counts[0, 0, 0] = params.noise_scale * params.pdc_noise_std_counts
         self._step_std_counts[0, 0, 1:] = params.noise_scale * params.electrode_noise_std_counts
         self._step_std_counts[1] = (
             params.drift_scale * params.drift_random_walk_std_counts_per_sqrt_s * np.sqrt(self._dt_s)
         )
-        self._state[_STEP_STD] = self._step_std_counts  # the same on every sensor
+        self._state[_STEP_STD:_STEP_STD + 2] = self._step_std_counts  # the same on every sensor
         self._constants = np.array([self.skin_radius_m, self.skin_axis_x_min_m, self.skin_axis_x_max_m,
                                     params.shear_shift_max_m, params.shear_shift_half_force_N,
                                     params.electrode_drop_decay_length_m, params.electrode_drop_max_counts,
                                     params.electrode_drop_force_scale_N, params.pdc_counts_per_N,
-                                    params.e_m_counts, params.pdc_pa_per_count])  # in _CONSTANTS' order
+                                    params.e_m_counts, params.pdc_pa_per_count])  # the kernel's order
         self.reset(np.random.default_rng() if rng is None else rng)
 
     @property
