@@ -216,7 +216,7 @@ def _sample_estimate_kernel(pos_E, force_E, valid, constants, state, standard_no
     the skin response (``_deformation_kernel``), the raw counts (``_counts_kernel``, into
     ``counts``), the tare (counts minus the rest levels) and Eq. 1-2 on it (``_estimate_kernel``,
     into ``estimate_E``, ``centre_E``, ``weight_sum``).  The same arithmetic as
-    ``BioTacArray.sample_unchecked``, ``tared`` and ``estimate_force_E`` one after the other;
+    ``BioTacArray.sample``, ``tared`` and ``estimate_force_E`` one after the other;
     ``constants`` and ``state`` are ``BioTacArray``'s packed arrays."""
     (skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m, shear_shift_half_force_N, decay_length_m,
      drop_max_counts, drop_force_scale_N, pdc_counts_per_N, e_m_counts, pa_per_count) = (
@@ -522,16 +522,10 @@ class BioTacArray:
                 f" ({self.n_sensors}, C); got {np.shape(contact_pos_E)}, {np.shape(contact_force_E)},"
                 f" {np.shape(contact_valid)}"
             )
-        return self.sample_unchecked(np.ascontiguousarray(contact_pos_E, dtype=float),
-                                   np.ascontiguousarray(contact_force_E, dtype=float), valid)
-
-    def sample_unchecked(self, contact_pos_E: np.ndarray, contact_force_E: np.ndarray,
-                       contact_valid: np.ndarray) -> BioTacReading:
-        """``sample`` without its checks, for inputs known to be right: C-contiguous float64 (n, C, 3)
-        arrays and a bool (n, C) array, as ``sensing`` builds them at every sample."""
         p = self.params
         normal_load_N, electrode_drop_counts = self._normal_load_N, self._electrode_drop_counts
-        _deformation_kernel(contact_pos_E, contact_force_E, contact_valid, self.skin_radius_m,
+        _deformation_kernel(np.ascontiguousarray(contact_pos_E, dtype=float),
+                            np.ascontiguousarray(contact_force_E, dtype=float), valid, self.skin_radius_m,
                             self.skin_axis_x_min_m, self.skin_axis_x_max_m, p.shear_shift_max_m,
                             p.shear_shift_half_force_N, ELECTRODE_POS_E, p.electrode_drop_decay_length_m,
                             p.electrode_drop_max_counts, p.electrode_drop_force_scale_N, normal_load_N,

@@ -100,7 +100,7 @@ def test_sensor_report_errors_are_neither_zero_nor_useless(tmp_path):
 
 
 def test_measure_is_the_model_the_tare_and_the_estimate_in_turn_bit_for_bit(cube_world):
-    """``measure``'s one compiled call equals ``contacts_E``, ``sample_unchecked``, ``tared`` and
+    """``measure``'s one compiled call equals ``contacts_E``, ``sample``, ``tared`` and
     ``estimate_force_E`` one after the other (the same generator), untouched and in a grasp."""
     cube_world.reset_data()  # the fingers touch nothing
     fused, stepwise = BioTacForceSource(), BioTacForceSource()
@@ -110,7 +110,7 @@ def test_measure_is_the_model_the_tare_and_the_estimate_in_turn_bit_for_bit(cube
         if k == 1:
             close_grasp(cube_world, np.random.default_rng(0))
         estimate = fused.measure(cube_world)
-        reading = stepwise.sensors.sample_unchecked(*stepwise.contacts_E(cube_world))
+        reading = stepwise.sensors.sample(*stepwise.contacts_E(cube_world))
         force_E = estimate_force_E(*stepwise.sensors.tared(reading), stepwise.params)
         assert np.array_equal(fused.last_reading.pdc_counts, reading.pdc_counts)
         assert np.array_equal(fused.last_reading.electrode_counts, reading.electrode_counts)
