@@ -438,4 +438,3 @@ def test_sample_rejects_wrong_shapes():
 def test_electrode_tables_are_read_only():
     with pytest.raises(ValueError):
         biotac.ELECTRODE_POS_E[0, 0] = 1.0
-
