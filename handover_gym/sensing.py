@@ -20,15 +20,13 @@ import numpy as np
 
 from handover_gym import hand
 from handover_gym.biotac import (
-    ELECTRODE_DISC_AREA_M2,
-    ELECTRODE_NORMAL_E,
-    ELECTRODE_POS_E,
+    N_ELECTRODES,
     SKIN_AXIS_X_M,
     SKIN_RADIUS_M,
     BioTacArray,
     BioTacParams,
     BioTacReading,
-    _estimate_kernel,
+    _sample_estimate_kernel,
     project_onto_skin,
 )
 from handover_gym.world import CONTACTS_PER_SKIN, PAD_POINT_E, World
@@ -86,14 +84,40 @@ def _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, site_xmat, s
                                                     SKIN_RADIUS_M, SKIN_AXIS_X_M[0], SKIN_AXIS_X_M[1])
         else:
             sx, sy, sz = pad_point_E[0], pad_point_E[1], pad_point_E[2]
-        finger_on_object_W = np.zeros(3)
         for i in range(3):
             points_W[j, i] = origin_W[i] + rot_E[i, 0] * sx + rot_E[i, 1] * sy + rot_E[i, 2] * sz
-            finger_on_object_W[i] = -(rot_E[i, 0] * object_on_tip_E[j, 0] + rot_E[i, 1] * object_on_tip_E[j, 1]
-                                      + rot_E[i, 2] * object_on_tip_E[j, 2])
+        ox, oy, oz = object_on_tip_E[j, 0], object_on_tip_E[j, 1], object_on_tip_E[j, 2]
+        # the finger's force on the object, world frame (the object's on the tip, turned and negated)
+        fx = -(rot_E[0, 0] * ox + rot_E[0, 1] * oy + rot_E[0, 2] * oz)
+        fy = -(rot_E[1, 0] * ox + rot_E[1, 1] * oy + rot_E[1, 2] * oz)
+        fz = -(rot_E[2, 0] * ox + rot_E[2, 1] * oy + rot_E[2, 2] * oz)
         for k in range(3):
-            forces_B[j, k] = (finger_on_object_W[0] * palm_rot_W[0, k] + finger_on_object_W[1] * palm_rot_W[1, k]
-                              + finger_on_object_W[2] * palm_rot_W[2, k])
+            forces_B[j, k] = fx * palm_rot_W[0, k] + fy * palm_rot_W[1, k] + fz * palm_rot_W[2, k]
+
+
+@numba.njit(cache=True)
+def _measure_kernel(sensordata, site_xmat, site_xpos, palm_rot_W, layout, constants, state, standard_normal,
+                    warmup_fraction, counts, object_on_tip_E, forces_B, points_W):
+    """One BioTac sample of the three fingers in one compiled call (in place into the last four
+    arguments): the contacts from ``MjData`` into the sensor frames (``_sensor_frames_kernel``),
+    the BioTac model and the paper's estimate in E (``biotac._sample_estimate_kernel``, with
+    ``BioTacArray.sample_inputs()``), then the estimate into the palm frame
+    (``_estimate_to_palm_kernel``).  ``layout`` (3, 5) holds per finger its per-contact sensor's
+    address, its ``netforce`` force indices (3) and its BioTac site.
+
+    numba's cache keys this function on this file only: after editing a kernel of ``biotac``
+    that it calls, delete ``handover_gym/__pycache__/sensing.*.nb*`` (or touch this file)."""
+    n_contacts = CONTACTS_PER_SKIN
+    points_E, forces_E = np.empty((3, n_contacts, 3)), np.empty((3, n_contacts, 3))
+    valid = np.empty((3, n_contacts), dtype=np.bool_)
+    contacts_adr, netforce_force_idx, site_ids = layout[:, 0], layout[:, 1:4], layout[:, 4]
+    _sensor_frames_kernel(sensordata, contacts_adr, netforce_force_idx, site_xmat, site_xpos, site_ids, points_E,
+                          forces_E, valid)
+    centre_E, weight_sum = np.empty((3, 3)), np.empty(3)
+    _sample_estimate_kernel(points_E, forces_E, valid, constants, state, standard_normal, warmup_fraction, counts,
+                            object_on_tip_E, centre_E, weight_sum)
+    _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, site_xmat, site_xpos, site_ids, palm_rot_W,
+                             PAD_POINT_E, forces_B, points_W)
 
 
 class ContactEstimate(NamedTuple):
@@ -137,22 +161,29 @@ class BioTacForceSource:
     def __init__(self, params: BioTacParams = BioTacParams()):
         self.params = params
         self.sensors = BioTacArray(n_sensors=len(hand.BIOTAC_FINGERS), params=params, rng=np.random.default_rng(0))
-        self.last_reading: BioTacReading | None = None
+        self._last_counts: np.ndarray | None = None  # the latest raw frame (3, 20)
         self.last_force_E = np.zeros((3, 3))  # force of the object on each fingertip, frame E (sensor's sign)
         self.last_estimate: ContactEstimate | None = None
         self._contacts_adr: np.ndarray | None = None
+
+    @property
+    def last_reading(self) -> BioTacReading | None:
+        """The latest sample's raw readings (None before the first)."""
+        return None if self._last_counts is None else BioTacReading.of_frame(self._last_counts)
 
     def reset(self, world: World, rng: np.random.Generator) -> None:
         """New per-episode sensor state from ``rng``, then the tare at rest (paper Sec. III)."""
         self._contacts_adr = np.array([f.contacts_adr for f in world.fingers])
         self._net_idx = world.netforce_force_idx
         self._site_ids = np.array([f.biotac_site_id for f in world.fingers])
+        self._layout = np.column_stack([self._contacts_adr, self._net_idx, self._site_ids]).astype(np.int64)
         self.sensors.reset(rng)
         self.sensors.tare()
 
     def contacts_E(self, world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each skin's contacts in its own BioTac frame: points (3, C, 3) m, forces of the object on
-        the skin (3, C, 3) N, validity (3, C) (see ``_sensor_frames_kernel``)."""
+        the skin (3, C, 3) N, validity (3, C) (see ``_sensor_frames_kernel``; ``measure`` computes
+        them inside its own kernel)."""
         d = world.data
         points_E, forces_E = np.empty((3, CONTACTS_PER_SKIN, 3)), np.empty((3, CONTACTS_PER_SKIN, 3))
         valid = np.empty((3, CONTACTS_PER_SKIN), dtype=np.bool_)
@@ -161,16 +192,12 @@ class BioTacForceSource:
         return points_E, forces_E, valid
 
     def measure(self, world: World) -> ContactEstimate:
-        reading = self.sensors.sample_unchecked(*self.contacts_E(world))
-        pdc_delta, electrode_delta = self.sensors.tared(reading)
-        object_on_tip_E, centre_E, weight_sum = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
-        p = self.params
-        _estimate_kernel(pdc_delta, electrode_delta, p.e_m_counts, p.pdc_pa_per_count, ELECTRODE_DISC_AREA_M2,
-                         ELECTRODE_NORMAL_E, ELECTRODE_POS_E, object_on_tip_E, centre_E, weight_sum)
+        d = world.data
+        counts, object_on_tip_E = np.empty((3, 1 + N_ELECTRODES)), np.empty((3, 3))
         forces_B, points_W = np.empty((3, 3)), np.empty((3, 3))
-        _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, world.data.site_xmat, world.data.site_xpos,
-                                 self._site_ids, world.palm_rot_W, PAD_POINT_E, forces_B, points_W)
-        self.last_reading, self.last_force_E = reading, object_on_tip_E
+        _measure_kernel(d.sensordata, d.site_xmat, d.site_xpos, world.palm_rot_W, self._layout,
+                        *self.sensors.sample_inputs(), counts, object_on_tip_E, forces_B, points_W)
+        self._last_counts, self.last_force_E = counts, object_on_tip_E
         self.last_estimate = ContactEstimate(forces_B, points_W)
         return self.last_estimate
 
