@@ -8,11 +8,12 @@ the round trip is paid once per worker per batch (the design of EnvPool and Puff
 
 After each answer a worker polls its pipe for up to ``poll_s`` (default ``POLL_S``, 1 ms) before it
 blocks.  On this machine's VM a process that blocks lets its vCPU halt, and waking it again costs
-about 100 µs — twice per batch, once each way, on the critical path.  A stepping loop's next
-message comes well within a millisecond (the main process gathers the other worker, copies the
-buffers, runs a policy), so polling keeps the worker awake for it; anything longer (a learner's
-update) finds the worker asleep after at most ``poll_s`` of a core.  Measured with ``handover
-bench`` (interleaved rounds): see the README's bench table.
+about 100 µs — twice per batch, once each way, on the critical path.  In a plain stepping loop
+the next message comes well within a millisecond (the main process gathers the other worker and
+copies the buffers), so polling keeps the worker awake for it; SB3's rollouts do about 1 ms of
+work per step in the main process (policy, buffers, wrappers), which may outlast the poll, and a
+learner's update always does: then the worker blocks as before, after at most ``poll_s`` of a
+core.  Measured with ``handover bench`` (interleaved rounds): see the README's bench table.
 
 Why not PufferLib's ``Multiprocessing`` backend: its workers and its main loop spin-wait on
 shared flags without bound, which on a 2-core machine takes the cores from the envs and the learner
