@@ -87,12 +87,13 @@ def vector_timer(envs, seed: int = 0):
     return timer
 
 
-def _step_block_on_request(conn, block: int) -> None:
-    """An independent stepper's process: builds ``block`` envs, warms them up, then for each
-    request of ``steps`` steps them ``steps // block`` times each and answers; None ends it."""
+def _step_block_on_request(conn, first: int, block: int) -> None:
+    """An independent stepper's process: builds ``block`` envs (seeds ``first`` on, as the batched
+    env seeds its envs), warms them up, then for each request of ``steps`` steps them
+    ``steps // block`` times each and answers; None ends it."""
     envs = [make_env_fn(ENV_ID, object=OBJECT)() for _ in range(block)]
     for i, env in enumerate(envs):
-        env.reset(seed=i)
+        env.reset(seed=first + i)
     for _ in range(WARMUP_STEPS):
         for env in envs:
             env.step(0)
@@ -112,9 +113,9 @@ class IndependentSteppers:
     def __init__(self, processes: int, block: int):
         context = mp.get_context(START_METHOD)
         self.num_envs, self._conns, self._processes = processes * block, [], []
-        for _ in range(processes):
+        for p in range(processes):
             parent, child = context.Pipe()
-            process = context.Process(target=_step_block_on_request, args=(child, block), daemon=True)
+            process = context.Process(target=_step_block_on_request, args=(child, p * block, block), daemon=True)
             process.start()
             self._conns.append(parent)
             self._processes.append(process)
@@ -193,8 +194,8 @@ def run_scale_bench() -> dict:
 def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, list[float]]) -> dict:
     """The figures from every round's rates: env steps/s per env (``inprocess``, ``async1``,
     ``async2``, ``batched2``, ``batched2_blocking``, ``batched2_4_per_worker``, ``batched1``,
-    ``independent2``) and harness episodes/s per
-    backend (``local``, and ``ray`` if measured); each rate its fastest round."""
+    ``independent2``) and harness episodes/s per backend (``local``, and ``ray`` if measured);
+    each rate its fastest round."""
     rate, episodes_per_s = fastest(env_rounds), fastest(harness_rounds)
     inprocess = rate["inprocess"]
     figures = {
