@@ -13,7 +13,9 @@ the next message comes well within a millisecond (the main process gathers the o
 copies the buffers), so polling keeps the worker awake for it; SB3's rollouts do about 1 ms of
 work per step in the main process (policy, buffers, wrappers), which may outlast the poll, and a
 learner's update always does: then the worker blocks as before, after at most ``poll_s`` of a
-core.  Measured with ``handover bench`` (interleaved rounds): see the README's bench table.
+core.  Measured: a 1-worker pipe ping-pong around 1.3 ms of work pays 210 µs per round trip
+blocking, 160 µs polling; in ``handover bench``'s 2-worker loop the gain is within this machine's
+noise (polling over blocking +0.01x, +0.13x, -0.12x in three runs; the README's bench table).
 
 Why not PufferLib's ``Multiprocessing`` backend: its workers and its main loop spin-wait on
 shared flags without bound, which on a 2-core machine takes the cores from the envs and the learner
