@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eval.bench_scale import run_scale_bench
+from eval.bench_scale import hold_steps, run_scale_bench
 from eval.bench_train import run_train_bench
 from handover_gym.observations import DEVIATION_E, FEATURES_DIM, LOAD_CHANGE
 from handover_gym.scenarios import PerturbationEvent
@@ -135,14 +135,13 @@ def write_bench(out_dir: Path) -> dict:
 # ---- the Gymnasium environment ----------------------------------------------------------------
 
 ENV_STEPS = 1000  # per round
-ENV_ROUNDS = 5
 
 
 def run_env_bench(seed: int = 0) -> dict:
     """The environment's figures:
 
     - ``env_steps_per_s``: one process, default kwargs (sampled scenarios, resets included), the
-      grasp bank prefilled for every object the sampler draws; ``ENV_ROUNDS`` rounds of
+      grasp bank prefilled for every object the sampler draws; ``ROUNDS`` rounds of
       ``ENV_STEPS`` hold-only steps, the fastest round;
     - ``env_over_physics``: ``mj_step`` time inside that round's steps over its wall time (both from
       the same round, as ``run_bench``'s ratio);
@@ -174,13 +173,10 @@ def run_env_bench(seed: int = 0) -> dict:
 
     def round_s() -> tuple[float, float]:
         physics_before, start = physics_s(), time.perf_counter()
-        for _ in range(ENV_STEPS):
-            _, _, terminated, truncated, _ = env.step(0)
-            if terminated or truncated:
-                env.reset()
+        hold_steps([env], ENV_STEPS)
         return time.perf_counter() - start, physics_s() - physics_before
 
-    elapsed, physics = min((round_s() for _ in range(ENV_ROUNDS)), key=lambda r: r[0])
+    elapsed, physics = min((round_s() for _ in range(ROUNDS)), key=lambda r: r[0])
     env.close()
     return {
         "env_steps_per_s": ENV_STEPS / elapsed,

@@ -51,6 +51,16 @@ HARNESS_EPISODES = 100
 HARNESS_ROUNDS = 3
 
 
+def hold_steps(envs, steps_each: int) -> None:
+    """Step every env of ``envs`` ``steps_each`` times with "hold", in turn, resetting an env whose
+    episode ends (the benchmarks' workload)."""
+    for _ in range(steps_each):
+        for env in envs:
+            _, _, terminated, truncated, _ = env.step(0)
+            if terminated or truncated:
+                env.reset()
+
+
 def inprocess_timer(env, seed: int = 0):
     """A timer (``eval.rounds``) of ``ROUND_STEPS`` hold-only steps of ``env``, reset as needed;
     ``env`` is reset with ``seed`` and warmed up here."""
@@ -60,10 +70,7 @@ def inprocess_timer(env, seed: int = 0):
 
     def timer() -> float:
         start = time.perf_counter()
-        for _ in range(ROUND_STEPS):
-            _, _, terminated, truncated, _ = env.step(0)
-            if terminated or truncated:
-                env.reset()
+        hold_steps([env], ROUND_STEPS)
         return ROUND_STEPS / (time.perf_counter() - start)
 
     return timer
@@ -99,11 +106,7 @@ def _step_block_on_request(conn, first: int, block: int) -> None:
             env.step(0)
     conn.send("ready")
     while (steps := conn.recv()) is not None:
-        for _ in range(steps // block):
-            for env in envs:
-                _, _, terminated, truncated, _ = env.step(0)
-                if terminated or truncated:
-                    env.reset()
+        hold_steps(envs, steps // block)
         conn.send("done")
 
 

@@ -45,6 +45,7 @@ from eval.backends import BACKENDS, run_local, run_ray
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.outcome import STATUSES, Outcome
 from handover_gym.scenarios import Scenario
+from handover_gym.vector import available_cores
 
 TRUNCATED = "truncated"  # the status of an episode whose physics became unstable
 OUTCOME_FIGURES = tuple(f.name for f in dataclasses.fields(Outcome) if f.name != "status")
@@ -60,11 +61,6 @@ RECORD_KEYS = ("index", "policy", "seed", "scenario", "has_pull", "status", *OUT
 
 class RunDirectoryInUse(OSError):
     """Another run holds the output directory's lock."""
-
-
-def available_cores() -> int:
-    """The CPU cores this process may run on (its affinity mask)."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def worker_processes(requested: int, tasks: int) -> int:

@@ -58,6 +58,11 @@ POLL_S = 0.001  # how long a worker polls for the next command before it blocks 
 START_METHOD = "spawn"  # the env uses numba and MuJoCo: no fork of a process that may run threads
 
 
+def available_cores() -> int:
+    """The CPU cores this process may run on (its affinity mask)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 def make_env_fn(env_id: str, **env_kwargs) -> Callable[[], gym.Env]:
     """A picklable env factory: ``gym.make(env_id, **env_kwargs)`` without the passive checker
     (the env is checked by the test suite; in a hot loop the checker only costs time)."""
@@ -147,8 +152,7 @@ class BatchedVectorEnv(VectorEnv):
         num_envs = len(env_fns)
         if num_envs < 1:
             raise ValueError("env_fns: at least one env factory is needed")
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-        num_workers = min(num_envs, cores) if num_workers is None else num_workers
+        num_workers = min(num_envs, available_cores()) if num_workers is None else num_workers
         if isinstance(num_workers, bool) or not isinstance(num_workers, int) or not 1 <= num_workers <= num_envs:
             raise ValueError(f"num_workers must be an integer in [1, num_envs={num_envs}], got {num_workers!r}")
         if isinstance(poll_s, bool) or not isinstance(poll_s, (int, float)) or not 0.0 <= poll_s <= 1.0:

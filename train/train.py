@@ -88,7 +88,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from pathlib import Path
 
@@ -100,6 +99,7 @@ if __package__ in (None, ""):  # run as a script: python train/train.py
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from handover_gym.vector import available_cores
 from train import ENV_ID
 from train.agents import SB3_ALGOS, AgentPolicy, algo_class
 from train.selection import ValidationPool, evaluate_on_validation, read_log
@@ -254,7 +254,7 @@ def eval_workers(settings: dict) -> int:
     """The validation evaluations' processes: ``eval_workers``, None meaning one per core."""
     workers = settings["eval_workers"]
     if workers is None:
-        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        return available_cores()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"{TRAIN_SECTION}.eval_workers must be a positive integer or null, got {workers!r}")
     return workers
