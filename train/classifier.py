@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
-from train.selection import SELECTION_SEED, SUCCESS_STATUSES, play, validation_scenarios
+from train.selection import SELECTION_SEED, play, summarize, validation_scenarios
 
 FRAMES = 4  # as the PPO and DQN configs' frame_stack: the same information
 HIDDEN = 64
@@ -213,16 +213,17 @@ def select_rule(policy: ClassifierPolicy, episodes: int, thresholds=THRESHOLDS, 
     statuses: dict[tuple[int, int | None], str] = {}
     scores = {}
     for rule in ((t, c) for t in thresholds for c in confirms):
-        counts: dict[str, int] = {}
+        played = []
         for i, scenario in enumerate(scenarios):
             step = first_release(probabilities[i], *rule)
             if (i, step) not in statuses:
                 schedule = ReleaseAtStep(step)
                 statuses[i, step] = play(env, schedule.reset, schedule.act, scenario, SELECTION_SEED + i)
-            counts[statuses[i, step]] = counts.get(statuses[i, step], 0) + 1
-        n = len(scenarios)
-        scores[rule] = {"success_rate": sum(counts.get(s, 0) for s in SUCCESS_STATUSES) / n,
-                        "false_release_rate": counts.get("false_release", 0) / n, "statuses": counts}
+            played.append(statuses[i, step])
+        summary = summarize(played)
+        scores[rule] = {"success_rate": summary["success_rate"],
+                        "false_release_rate": summary["statuses"].get("false_release", 0) / len(played),
+                        "statuses": summary["statuses"]}
     env.close()
     return scores
 
