@@ -237,6 +237,8 @@ def test_classifier_rule_selection_by_replay_equals_playing_each_rule():
         policy.threshold, policy.confirm = threshold, confirm
         played = evaluate_on_validation(policy.reset, policy.act, 4)
         assert scores[threshold, confirm]["statuses"] == played["statuses"], (threshold, confirm)
+        assert scores[threshold, confirm]["success_rate"] == played["success_rate"]
+        assert scores[threshold, confirm]["false_release_rate"] == played["statuses"].get("false_release", 0) / 4
     assert len({str(scores[r]["statuses"]) for r in rules}) > 1  # the rules differ on these episodes
 
 
