@@ -137,9 +137,14 @@ def _cap_text(caps: dict[str, int]) -> str:
     return ", " + ", ".join(parts)
 
 
+def _cap(caps: dict[str, int], name: str) -> int | None:
+    """The episodes cap of suite ``name`` (``parse_episodes``'s caps; None: the whole suite)."""
+    return caps.get(name, caps.get(ALL_SUITES))
+
+
 def _suite(name: str, caps: dict[str, int]) -> list[Scenario]:
     scenarios = load_suite(name)
-    cap = caps.get(name, caps.get(ALL_SUITES))
+    cap = _cap(caps, name)
     return scenarios if cap is None else scenarios[:cap]
 
 
@@ -276,7 +281,7 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
     as many as ``test`` plays)."""
     out = Path(out)
     episodes = parse_episodes(None if episodes is None else str(episodes))
-    test_cap = episodes.get(SWEEP_SUITE, episodes.get(ALL_SUITES))
+    test_cap = _cap(episodes, SWEEP_SUITE)
     figure_episodes = test_cap if figure_episodes is None else min(figure_episodes, test_cap or figure_episodes)
     policies = list(policies or default_policies())
     if REFERENCE not in policies:
