@@ -11,18 +11,24 @@ each rate is its fastest round.  Every round's rate is in ``scale_rounds``.
   trip per env per step) with 2 workers, over the in-process rate — the figure before batching;
   ``vec1_over_inprocess``: the same with 1 worker (the round trip's cost), and ``vec2_speedup``:
   2 of its workers over 1;
-- ``batched2_over_inprocess``: ``handover_gym.vector.BatchedVectorEnv`` with 2 workers of
-  ``ENVS_PER_WORKER`` envs each (one message per worker per step), over the in-process rate
-  (goal >= 1.8 on 2 cores); ``batched2_blocking_over_inprocess``: the same with workers that block
-  for each command at once (``poll_s=0``), the figure without the poll;
-  ``batched2_4_per_worker_over_inprocess``: 2 workers of 4 envs, the blocks ``train.py``'s PPO and
-  DQN configs use (8 envs on 2 workers);
-- ``batched_per_worker_over_inprocess``: one batched worker of ``ENVS_PER_WORKER`` envs, over the
-  in-process rate (goal >= 0.9: the round trip paid once per block);
+- ``batched2_over_inprocess``: ``handover_gym.vector.BatchedVectorEnv`` as built by default, 2
+  blocks of ``ENVS_PER_WORKER`` envs, the first stepped in this process and the second by a worker
+  process (one message per step), over the in-process rate (goal >= 1.8 on 2 cores), and
+  ``batched2_per_worker_over_inprocess``, half that (goal >= 0.9);
+  ``batched2_blocking_over_inprocess``: the same with processes that block for each message at once
+  (``poll_s=0``), the figure without the poll; ``batched2_subprocesses_over_inprocess``: both blocks
+  on worker processes while this one waits (``in_process_block=False``);
+  ``batched2_4_per_worker_over_inprocess``: 2 blocks of 4 envs, as ``train.py``'s PPO and DQN
+  configs step them (8 envs, 2 workers);
+- ``batched1_worker_process_over_inprocess``: one worker process of ``ENVS_PER_WORKER`` envs while
+  this process waits, over the in-process rate: the round trip's cost, paid once per block;
 - ``independent2_over_inprocess``: 2 processes each stepping a block of ``ENVS_PER_WORKER`` envs on
   their own, one message per round and none per step, over the in-process rate: what two processes
   of env stepping reach on this machine without any synchronisation, the ceiling of every vector
   env here (a VM's two vCPUs need not give twice one's speed);
+  ``lockstep_bound_over_inprocess``: from the same rounds' passes, the rate of a lock-step vector
+  env whose hand-offs cost nothing (``lockstep_rate``: every batch waits for the slower of the two
+  blocks), the ceiling of every *synchronous* vector env here, as SB3's ``VecEnv`` is;
 - ``harness_local_episodes_per_s``, ``harness_ray_episodes_per_s`` and ``ray_over_local``: the
   harness on the first ``HARNESS_EPISODES`` of ``validation`` with ``never``, 2 workers, start-up
   included (pool spawn, Ray's local instance) as a user meets it (goal >= 0.8), the fastest of
@@ -34,6 +40,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import tempfile
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -97,7 +104,8 @@ def vector_timer(envs, seed: int = 0):
 def _step_block_on_request(conn, first: int, block: int) -> None:
     """An independent stepper's process: builds ``block`` envs (seeds ``first`` on, as the batched
     env seeds its envs), warms them up, then for each request of ``steps`` steps them
-    ``steps // block`` times each and answers; None ends it."""
+    ``steps // block`` times each and answers with the seconds of each pass over the block; None
+    ends it."""
     envs = [make_env_fn(ENV_ID, object=OBJECT)() for _ in range(block)]
     for i, env in enumerate(envs):
         env.reset(seed=first + i)
@@ -106,16 +114,28 @@ def _step_block_on_request(conn, first: int, block: int) -> None:
             env.step(0)
     conn.send("ready")
     while (steps := conn.recv()) is not None:
-        hold_steps(envs, steps // block)
-        conn.send("done")
+        pass_s = np.empty(steps // block)
+        for k in range(len(pass_s)):
+            start = time.perf_counter()
+            hold_steps(envs, 1)
+            pass_s[k] = time.perf_counter() - start
+        conn.send(pass_s)
+
+
+def lockstep_rate(pass_s: Sequence[np.ndarray], env_steps: int) -> float:
+    """Env steps per second of a lock-step vector env made of these processes' passes, with hand-offs
+    that cost nothing: pass ``k`` of every process runs at once and the batch takes the slowest of
+    them (``pass_s[p][k]``: seconds of process ``p``'s ``k``-th pass over its block)."""
+    return env_steps / float(np.max(np.stack(pass_s), axis=0).sum())
 
 
 class IndependentSteppers:
-    """``processes`` processes of ``block`` envs each that step on their own (``_step_block_on_request``)."""
+    """``processes`` processes of ``block`` envs each that step on their own (``_step_block_on_request``).
+    ``lockstep_rates`` holds, per round timed, ``lockstep_rate`` of that round's passes."""
 
     def __init__(self, processes: int, block: int):
         context = mp.get_context(START_METHOD)
-        self.num_envs, self._conns, self._processes = processes * block, [], []
+        self.num_envs, self._conns, self._processes, self.lockstep_rates = processes * block, [], [], []
         for p in range(processes):
             parent, child = context.Pipe()
             process = context.Process(target=_step_block_on_request, args=(child, p * block, block), daemon=True)
@@ -132,9 +152,10 @@ class IndependentSteppers:
             start = time.perf_counter()
             for conn in self._conns:
                 conn.send(ROUND_STEPS // len(self._conns))
-            for conn in self._conns:
-                conn.recv()
-            return ROUND_STEPS / (time.perf_counter() - start)
+            pass_s = [conn.recv() for conn in self._conns]
+            elapsed = time.perf_counter() - start
+            self.lockstep_rates.append(lockstep_rate(pass_s, ROUND_STEPS))
+            return ROUND_STEPS / elapsed
 
         return timer
 
@@ -173,14 +194,17 @@ def run_scale_bench() -> dict:
         "async2": gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT),
         "batched2": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2),
         "batched2_blocking": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2, poll_s=0.0),
+        "batched2_subprocesses": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2,
+                                                  in_process_block=False),
         "batched2_4_per_worker": BatchedVectorEnv([fn] * 8, num_workers=2),
-        "batched1": BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1),
+        "batched1_worker_process": BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1, in_process_block=False),
         "independent2": IndependentSteppers(2, ENVS_PER_WORKER),
     }
     makers = {"inprocess": inprocess_timer, "independent2": IndependentSteppers.timer}
     try:
         timers = {name: makers.get(name, vector_timer)(env) for name, env in envs.items()}
         env_rounds = interleaved_rounds(timers, ROUNDS)
+        env_rounds["lockstep_bound"] = envs["independent2"].lockstep_rates
     finally:
         for env in envs.values():
             env.close()
@@ -196,8 +220,8 @@ def run_scale_bench() -> dict:
 
 def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, list[float]]) -> dict:
     """The figures from every round's rates: env steps/s per env (``inprocess``, ``async1``,
-    ``async2``, ``batched2``, ``batched2_blocking``, ``batched2_4_per_worker``, ``batched1``,
-    ``independent2``) and harness episodes/s per backend (``local``, and ``ray`` if measured);
+    ``async2``, ``batched2``, ``batched2_blocking``, ``batched2_subprocesses``,
+    ``batched2_4_per_worker``, ``batched1_worker_process``, ``independent2``, ``lockstep_bound``) and harness episodes/s per backend (``local``, and ``ray`` if measured);
     each rate its fastest round."""
     rate, episodes_per_s = fastest(env_rounds), fastest(harness_rounds)
     inprocess = rate["inprocess"]
@@ -208,10 +232,13 @@ def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, 
         "vec2_speedup": rate["async2"] / rate["async1"],
         "batched2_steps_per_s": rate["batched2"],
         "batched2_over_inprocess": rate["batched2"] / inprocess,
+        "batched2_per_worker_over_inprocess": rate["batched2"] / 2 / inprocess,
         "batched2_blocking_over_inprocess": rate["batched2_blocking"] / inprocess,
+        "batched2_subprocesses_over_inprocess": rate["batched2_subprocesses"] / inprocess,
         "batched2_4_per_worker_over_inprocess": rate["batched2_4_per_worker"] / inprocess,
-        "batched_per_worker_over_inprocess": rate["batched1"] / inprocess,
+        "batched1_worker_process_over_inprocess": rate["batched1_worker_process"] / inprocess,
         "independent2_over_inprocess": rate["independent2"] / inprocess,
+        "lockstep_bound_over_inprocess": rate["lockstep_bound"] / inprocess,
         "envs_per_worker": ENVS_PER_WORKER,
         "harness_local_episodes_per_s": episodes_per_s["local"],
     }

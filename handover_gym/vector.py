@@ -1,32 +1,43 @@
-"""A vector env whose worker processes each own several envs and step them together.
+"""A vector env whose processes each own several envs and step them together.
 
 Gymnasium's ``AsyncVectorEnv`` and SB3's ``SubprocVecEnv`` run one env per process and pay a pipe
-round trip (about 200 µs here) per env per step — as much as the env step itself.  Here each of
-``num_workers`` processes owns a contiguous block of the ``num_envs`` envs; one message per worker
-steps its whole block, and the observations, rewards and flags go back through shared memory, so
-the round trip is paid once per worker per batch (the design of EnvPool and PufferLib).
+round trip (about 200 µs here) per env per step — as much as the env step itself.  Here the
+``num_envs`` envs are split into ``num_workers`` contiguous blocks, one per process; one message
+per worker steps its whole block, and the observations, rewards and flags go back through shared
+memory, so the round trip is paid once per worker per batch (the design of EnvPool and PufferLib).
 
-After each answer a worker polls its pipe for up to ``poll_s`` (default ``POLL_S``, 1 ms) before it
-blocks.  On this machine's VM a process that blocks lets its vCPU halt, and waking it again costs
-about 100 µs — twice per batch, once each way, on the critical path.  In a plain stepping loop
-the next message comes well within a millisecond (the main process gathers the other worker and
-copies the buffers), so polling keeps the worker awake for it; SB3's rollouts do about 1 ms of
-work per step in the main process (policy, buffers, wrappers), which may outlast the poll, and a
-learner's update always does: then the worker blocks as before, after at most ``poll_s`` of a
-core.  Measured: a 1-worker pipe ping-pong around 1.3 ms of work pays 210 µs per round trip
-blocking, 160 µs polling; in ``handover bench``'s 2-worker loop the gain is within this machine's
-noise (polling over blocking +0.01x, +0.13x, -0.12x in three runs; the README's bench table).
+By default (``in_process_block``) the first block is stepped by this process itself, while the
+other ``num_workers - 1`` worker processes step theirs: on ``n`` cores that is ``n`` processes
+stepping, not ``n + 1`` of which one sits waiting, so no process has to be woken on a core another
+one needs, and both ends can poll.  Measured on this 2-core VM, 2 blocks of 8 envs (the fastest of
+12 interleaved rounds; ``handover bench`` gives these figures in every run): 1.62x one in-process
+env against 1.50x with two worker processes (medians 1.61x, 1.57x), where a lock-step env with
+hand-offs that cost nothing would reach 1.68x (``eval.bench_scale.lockstep_rate``); PPO on
+train.py's 8 envs trained at 2450 and 2306 env steps/s against 2110 and 2241 (two pairs).
+
+After each answer a process polls its pipe for up to ``poll_s`` (default ``POLL_S``, 1 ms) before
+it blocks.  On this machine's VM a process that blocks lets its vCPU halt, and waking it again
+costs about 100 µs, on the critical path of every batch.  In a plain stepping loop the next
+message comes well within a millisecond, so polling keeps the process awake for it; SB3's
+rollouts do about 1 ms of work per step in the main process (policy, buffers, wrappers), which may
+outlast the poll, and a learner's update always does: then the worker blocks as before, after at
+most ``poll_s`` of a core.  The main process polls for its workers' answers only when it steps a
+block itself; otherwise it blocks (on 2 cores with 2 worker processes, polling took a core from a
+worker: a round trip went from 1.5 ms to 4.2 ms).  Measured: a 1-worker pipe ping-pong around
+1.3 ms of work pays 210 µs per round trip blocking, 160 µs with the worker polling, 78 µs with both
+ends polling.
 
 Why not PufferLib's ``Multiprocessing`` backend: its workers and its main loop spin-wait on
 shared flags without bound, which on a 2-core machine takes the cores from the envs and the learner
-alike, and its package brings pyro-ppl, nvidia-ml-py and rich along.  Here only the workers poll,
-for at most ``poll_s``, and the main process always blocks (it would take a core from a worker);
-the rest (shared-memory buffers, autoreset) is a few dozen lines.
+alike, and its package brings pyro-ppl, nvidia-ml-py and rich along.  Here polling is bounded by
+``poll_s`` and yields the core between polls; the rest (shared-memory buffers, autoreset) is a few
+dozen lines.
 
 Semantics (Gymnasium 1.x ``VectorEnv``):
 
 - ``reset(seed=s)`` seeds env ``i`` with ``s + i`` (a list gives one seed per env); ``options``
-  go to every env.  Same seeds, same episodes, bit for bit, whatever the split into workers.
+  go to every env.  Same seeds, same episodes, bit for bit, whatever the split into blocks and
+  processes.
 - Autoreset is **same-step** (``metadata["autoreset_mode"] = AutoresetMode.SAME_STEP``): an env
   whose episode ends is reset in the same ``step``; its last observation and info are in
   ``infos["final_obs"]`` / ``infos["final_info"]`` (masks ``infos["_final_obs"]``,
@@ -71,25 +82,69 @@ def make_env_fn(env_id: str, **env_kwargs) -> Callable[[], gym.Env]:
 
 def _next_command(conn, poll_s: float) -> tuple:
     """The next message on ``conn``: polled for up to ``poll_s``, then waited for blocking.  Between
-    polls the worker yields its core, so that the main process, when it wakes to gather the
-    answers, need not wait for a polling worker's time slice to end."""
+    polls the process yields its core, so that another process that needs it (the main process
+    waking to gather the answers, when it steps no block itself) need not wait for a polling
+    worker's time slice to end."""
     deadline = time.perf_counter() + poll_s
     while not conn.poll(0) and time.perf_counter() < deadline:
         os.sched_yield()
     return conn.recv()
 
 
+class _EnvBlock:
+    """Envs ``first .. first + len(envs) - 1`` of a batched env, stepped in turn, writing their
+    observations, rewards and flags into the shared buffers; ``run`` carries out one command."""
+
+    def __init__(self, envs: list, first: int, buffers: dict, obs_shape: tuple, obs_dtype: str, num_envs: int):
+        self.envs = envs
+        block = slice(first, first + len(envs))
+        self.obs = np.frombuffer(buffers["obs"], dtype=obs_dtype).reshape(num_envs, *obs_shape)[block]
+        self.actions = np.frombuffer(buffers["actions"], dtype=ACTION_DTYPE)[block]
+        self.rewards = np.frombuffer(buffers["rewards"], dtype=np.float64)[block]
+        self.terminated = np.frombuffer(buffers["terminated"], dtype=np.bool_)[block]
+        self.truncated = np.frombuffer(buffers["truncated"], dtype=np.bool_)[block]
+
+    def run(self, command: str, payload):
+        """``command``'s answer: ``step`` the episode ends ``[(j, final obs, final info)]`` (j in the
+        block), ``reset`` the reset infos, ``call`` the results, in block order."""
+        if command == "step":
+            finals = []
+            for j, env in enumerate(self.envs):
+                o, r, te, tr, info = env.step(int(self.actions[j]))
+                self.rewards[j], self.terminated[j], self.truncated[j] = r, te, tr
+                if te or tr:
+                    finals.append((j, o, info))
+                    o, _ = env.reset()
+                self.obs[j] = o
+            return finals
+        if command == "reset":
+            seeds, options = payload
+            infos = []
+            for j, env in enumerate(self.envs):
+                self.obs[j], info = env.reset(seed=seeds[j], options=options[j])
+                infos.append(info)
+            return infos
+        if command == "call":
+            name, args, kwargs = payload
+            attrs = [env.get_wrapper_attr(name) for env in self.envs]
+            return [attr(*args, **kwargs) if callable(attr) else attr for attr in attrs]
+        if command == "set_attr":
+            name, values = payload
+            for env, value in zip(self.envs, values):
+                env.set_wrapper_attr(name, value)
+            return None
+        if command == "close":
+            for env in self.envs:
+                env.close()
+            return None
+        raise ValueError(f"unknown command {command!r}")
+
+
 def _worker(conn, env_fns, first: int, buffers: dict, obs_shape: tuple, obs_dtype: str, num_envs: int,
             poll_s: float) -> None:
-    """Owns envs ``first .. first + len(env_fns) - 1``; answers one message per command."""
+    """A worker process: owns the block of envs from ``first``; answers one message per command."""
     try:
-        envs = [fn() for fn in env_fns]
-        block = slice(first, first + len(envs))
-        obs = np.frombuffer(buffers["obs"], dtype=obs_dtype).reshape(num_envs, *obs_shape)[block]
-        actions = np.frombuffer(buffers["actions"], dtype=ACTION_DTYPE)[block]
-        rewards = np.frombuffer(buffers["rewards"], dtype=np.float64)[block]
-        terminated = np.frombuffer(buffers["terminated"], dtype=np.bool_)[block]
-        truncated = np.frombuffer(buffers["truncated"], dtype=np.bool_)[block]
+        block = _EnvBlock([fn() for fn in env_fns], first, buffers, obs_shape, obs_dtype, num_envs)
         conn.send(("ok", None))
     except Exception:  # the env could not be built: say why in the main process
         conn.send(("error", traceback.format_exc()))
@@ -97,58 +152,29 @@ def _worker(conn, env_fns, first: int, buffers: dict, obs_shape: tuple, obs_dtyp
     while True:
         command, payload = _next_command(conn, poll_s)
         try:
-            if command == "step":
-                finals = []
-                for j, env in enumerate(envs):
-                    o, r, te, tr, info = env.step(int(actions[j]))
-                    rewards[j], terminated[j], truncated[j] = r, te, tr
-                    if te or tr:
-                        finals.append((j, o, info))
-                        o, _ = env.reset()
-                    obs[j] = o
-                conn.send(("ok", finals))
-            elif command == "reset":
-                seeds, options = payload
-                infos = []
-                for j, env in enumerate(envs):
-                    obs[j], info = env.reset(seed=seeds[j], options=options[j])
-                    infos.append(info)
-                conn.send(("ok", infos))
-            elif command == "call":
-                name, args, kwargs = payload
-                results = []
-                for env in envs:
-                    attr = env.get_wrapper_attr(name)
-                    results.append(attr(*args, **kwargs) if callable(attr) else attr)
-                conn.send(("ok", results))
-            elif command == "set_attr":
-                name, values = payload
-                for env, value in zip(envs, values):
-                    env.set_wrapper_attr(name, value)
-                conn.send(("ok", None))
-            elif command == "close":
-                for env in envs:
-                    env.close()
-                conn.send(("ok", None))
-                return
-            else:
-                raise ValueError(f"unknown command {command!r}")
+            conn.send(("ok", block.run(command, payload)))
         except Exception:
             conn.send(("error", traceback.format_exc()))
+        if command == "close":
+            return
 
 
 class BatchedVectorEnv(VectorEnv):
     """``num_envs`` envs stepped by ``num_workers`` processes, each owning a block of them.
 
     ``env_fns`` is one picklable factory per env (``make_env_fn``), or use ``make`` for ids.
-    ``num_workers`` defaults to the cores available, at most ``num_envs``; ``poll_s`` is how long a
-    worker polls for the next command before it blocks (0: always block).
+    ``num_workers`` defaults to the cores available, at most ``num_envs``.  With
+    ``in_process_block`` (the default) the first block is stepped by this process while the
+    ``num_workers - 1`` worker processes step theirs; without it every block has a worker process.
+    ``poll_s`` is how long a process polls for the next message before it blocks (0: always
+    block); this process polls for the answers only when it steps a block itself (otherwise it
+    would take a core from a worker).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], num_workers: int | None = None,
-                 poll_s: float = POLL_S):
+                 poll_s: float = POLL_S, in_process_block: bool = True):
         num_envs = len(env_fns)
         if num_envs < 1:
             raise ValueError("env_fns: at least one env factory is needed")
@@ -157,8 +183,10 @@ class BatchedVectorEnv(VectorEnv):
             raise ValueError(f"num_workers must be an integer in [1, num_envs={num_envs}], got {num_workers!r}")
         if isinstance(poll_s, bool) or not isinstance(poll_s, (int, float)) or not 0.0 <= poll_s <= 1.0:
             raise ValueError(f"poll_s must be a number of seconds in [0, 1], got {poll_s!r}")
+        if not isinstance(in_process_block, bool):
+            raise ValueError(f"in_process_block must be True or False, got {in_process_block!r}")
         self.num_envs, self.num_workers = num_envs, num_workers
-        # contiguous blocks, as even as possible: worker w owns envs bounds[w] .. bounds[w + 1] - 1
+        # contiguous blocks, as even as possible: block w holds envs bounds[w] .. bounds[w + 1] - 1
         self._bounds = np.linspace(0, num_envs, num_workers + 1).round().astype(int)
         ctx = mp.get_context(START_METHOD)
         probe = env_fns[0]()  # the spaces, to size the shared buffers (an env builds its world lazily)
@@ -180,8 +208,9 @@ class BatchedVectorEnv(VectorEnv):
         self._rewards = np.frombuffer(self._buffers["rewards"], dtype=np.float64)
         self._terminated = np.frombuffer(self._buffers["terminated"], dtype=np.bool_)
         self._truncated = np.frombuffer(self._buffers["truncated"], dtype=np.bool_)
-        self._conns, self._processes = [], []
-        for w in range(num_workers):
+        self._conns, self._processes, self._main_block = [], [], None
+        self._answer_poll_s = float(poll_s) if in_process_block else 0.0
+        for w in range(int(in_process_block), num_workers):
             lo, hi = int(self._bounds[w]), int(self._bounds[w + 1])
             parent, child = ctx.Pipe()
             process = ctx.Process(target=_worker, args=(child, list(env_fns[lo:hi]), lo, self._buffers, shape,
@@ -191,7 +220,14 @@ class BatchedVectorEnv(VectorEnv):
             self._conns.append(parent)
             self._processes.append(process)
         self.closed = False
-        self._gather()  # every worker has built its envs
+        try:
+            if in_process_block:  # built while the workers build theirs
+                envs = [fn() for fn in env_fns[:int(self._bounds[1])]]
+                self._main_block = _EnvBlock(envs, 0, self._buffers, shape, obs_dtype.str, num_envs)
+            self._gather()  # every worker has built its envs
+        except Exception:
+            self.close_extras()
+            raise
         self.single_observation_space, self.single_action_space = obs_space, act_space
         self.metadata = {**env_metadata, "autoreset_mode": AutoresetMode.SAME_STEP}
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -199,8 +235,8 @@ class BatchedVectorEnv(VectorEnv):
 
     @classmethod
     def make(cls, env_id: str, num_envs: int, num_workers: int | None = None, poll_s: float = POLL_S,
-             **env_kwargs) -> "BatchedVectorEnv":
-        return cls([make_env_fn(env_id, **env_kwargs)] * num_envs, num_workers, poll_s)
+             in_process_block: bool = True, **env_kwargs) -> "BatchedVectorEnv":
+        return cls([make_env_fn(env_id, **env_kwargs)] * num_envs, num_workers, poll_s, in_process_block)
 
     # -- the VectorEnv API ------------------------------------------------------------------------
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
@@ -220,10 +256,8 @@ class BatchedVectorEnv(VectorEnv):
     def reset_each(self, seeds: Sequence[int | None], options: Sequence[dict | None]) -> list[dict]:
         """Reset env ``i`` with ``seeds[i]`` and ``options[i]``; the observations are then in
         ``observations``; returns the envs' reset infos in env order."""
-        for w, conn in enumerate(self._conns):
-            block = slice(self._bounds[w], self._bounds[w + 1])
-            conn.send(("reset", (list(seeds[block]), list(options[block]))))
-        return [info for block in self._gather() for info in block]
+        payloads = [(list(seeds[block]), list(options[block])) for block in self._blocks()]
+        return [info for block in self._run("reset", payloads) for info in block]
 
     @property
     def observations(self) -> np.ndarray:
@@ -235,10 +269,8 @@ class BatchedVectorEnv(VectorEnv):
         if actions.shape != (self.num_envs,):
             raise ValueError(f"actions must have shape ({self.num_envs},), got {actions.shape}")
         self._actions[:] = actions
-        for conn in self._conns:
-            conn.send(("step", None))
         infos: dict = {}
-        for w, finals in enumerate(self._gather()):
+        for w, finals in enumerate(self._run("step")):
             for j, final_obs, final_info in finals:
                 infos = self._add_info(infos, {"final_obs": final_obs, "final_info": final_info},
                                        int(self._bounds[w]) + j)
@@ -246,9 +278,8 @@ class BatchedVectorEnv(VectorEnv):
 
     def call(self, name: str, *args, **kwargs) -> tuple:
         """``name(*args, **kwargs)`` on every env (or the attribute's value), in env order."""
-        for conn in self._conns:
-            conn.send(("call", (name, args, kwargs)))
-        return tuple(result for block in self._gather() for result in block)
+        payloads = [(name, args, kwargs)] * self.num_workers
+        return tuple(result for block in self._run("call", payloads) for result in block)
 
     def get_attr(self, name: str) -> tuple:
         return self.call(name)
@@ -257,9 +288,7 @@ class BatchedVectorEnv(VectorEnv):
         values = list(values) if isinstance(values, (list, tuple)) else [values] * self.num_envs
         if len(values) != self.num_envs:
             raise ValueError(f"values: one per env ({self.num_envs}) or a single value, got {len(values)}")
-        for w, conn in enumerate(self._conns):
-            conn.send(("set_attr", (name, values[self._bounds[w]:self._bounds[w + 1]])))
-        self._gather()
+        self._run("set_attr", [(name, values[block]) for block in self._blocks()])
 
     def close_extras(self, **kwargs) -> None:
         for conn in self._conns:
@@ -268,22 +297,44 @@ class BatchedVectorEnv(VectorEnv):
                 conn.recv()
             except (BrokenPipeError, EOFError):
                 pass
+        if self._main_block is not None:
+            self._main_block.run("close", None)
         for process in self._processes:
             process.join(timeout=5)
             if process.is_alive():
                 process.terminate()
 
     # -- helpers ----------------------------------------------------------------------------------
+    def _blocks(self) -> list[slice]:
+        """Block ``w``'s env indices, for every block."""
+        return [slice(int(self._bounds[w]), int(self._bounds[w + 1])) for w in range(self.num_workers)]
+
+    def _run(self, command: str, payloads: Sequence | None = None) -> list:
+        """``command`` on every block (``payloads[w]`` to block ``w``; None: no payload), the answers
+        in block order.  The workers get theirs first; this process's block runs meanwhile."""
+        payloads = [None] * self.num_workers if payloads is None else payloads
+        first_worker_block = self.num_workers - len(self._conns)
+        for conn, payload in zip(self._conns, payloads[first_worker_block:]):
+            conn.send((command, payload))
+        if self._main_block is None:
+            return self._gather()
+        try:
+            main_answer = self._main_block.run(command, payloads[0])
+        finally:
+            worker_answers = self._gather()  # every worker's answer, also when this block raised
+        return [main_answer, *worker_answers]
+
     def _gather(self) -> list:
-        """One answer per worker, in worker order; a worker's exception is raised here."""
+        """One answer per worker process, in worker order; a worker's exception is raised here."""
         replies = []
-        for w, conn in enumerate(self._conns):  # all of them, so no answer is left unread
+        for conn, process in zip(self._conns, self._processes):  # all of them, so no answer is left unread
             try:
-                replies.append(conn.recv())
+                replies.append(_next_command(conn, self._answer_poll_s))
             except EOFError:
-                self._processes[w].join(timeout=1)
-                replies.append(("error", f"the worker process exited (code {self._processes[w].exitcode})"))
-        for w, (status, payload) in enumerate(replies):
+                process.join(timeout=1)
+                replies.append(("error", f"the worker process exited (code {process.exitcode})"))
+        first_worker_block = self.num_workers - len(self._conns)
+        for w, (status, payload) in enumerate(replies, start=first_worker_block):
             if status == "error":
-                raise RuntimeError(f"BatchedVectorEnv worker {w} failed:\n{payload}")
+                raise RuntimeError(f"BatchedVectorEnv worker process of block {w} failed:\n{payload}")
         return [payload for _, payload in replies]

@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from eval import bench
@@ -45,21 +46,32 @@ def test_scale_figures_divide_the_fastest_rounds_and_keep_every_round():
 
     env_rounds = {"inprocess": [100.0, 200.0, 150.0], "async1": [50.0, 40.0, 60.0], "async2": [90.0, 120.0, 80.0],
                   "batched2": [300.0, 260.0, 370.0], "batched2_blocking": [250.0, 200.0, 240.0],
-                  "batched2_4_per_worker": [280.0, 290.0, 250.0], "batched1": [180.0, 170.0, 150.0],
-                  "independent2": [390.0, 380.0, 300.0]}
+                  "batched2_subprocesses": [310.0, 320.0, 330.0],
+                  "batched2_4_per_worker": [280.0, 290.0, 250.0], "batched1_worker_process": [180.0, 170.0, 150.0],
+                  "independent2": [390.0, 380.0, 300.0], "lockstep_bound": [330.0, 350.0, 340.0]}
     harness_rounds = {"local": [4.0, 5.0, 4.5], "ray": [4.5, 3.0, 4.0]}
     figures = scale_figures(env_rounds, harness_rounds)
     assert figures["inprocess_steps_per_s"] == 200.0
     assert figures["batched2_over_inprocess"] == pytest.approx(1.85)
+    assert figures["batched2_per_worker_over_inprocess"] == pytest.approx(0.925)
     assert figures["batched2_blocking_over_inprocess"] == pytest.approx(1.25)
+    assert figures["batched2_subprocesses_over_inprocess"] == pytest.approx(1.65)
     assert figures["batched2_4_per_worker_over_inprocess"] == pytest.approx(1.45)
-    assert figures["batched_per_worker_over_inprocess"] == pytest.approx(0.9)
+    assert figures["batched1_worker_process_over_inprocess"] == pytest.approx(0.9)
     assert figures["independent2_over_inprocess"] == pytest.approx(1.95)
+    assert figures["lockstep_bound_over_inprocess"] == pytest.approx(1.75)
     assert figures["async2_over_inprocess"] == pytest.approx(0.6) and figures["vec2_speedup"] == pytest.approx(2.0)
     assert figures["ray_over_local"] == pytest.approx(0.9)
     assert figures["scale_rounds"]["batched2_steps_per_s"] == env_rounds["batched2"]
     assert figures["scale_rounds"]["harness_ray_episodes_per_s"] == harness_rounds["ray"]
     assert "ray_over_local" not in scale_figures(env_rounds, {"local": [4.0]})
+
+
+def test_lockstep_rate_waits_for_the_slowest_pass_of_every_batch():
+    from eval.bench_scale import lockstep_rate
+
+    pass_s = [np.array([1.0, 3.0, 2.0]), np.array([2.0, 1.0, 2.0])]  # batches take 2, 3 and 2 s
+    assert lockstep_rate(pass_s, env_steps=14) == pytest.approx(2.0)
 
 
 def test_bench_rounds_clock_the_physics_and_the_sensor_inside_the_loop(monkeypatch):

@@ -41,11 +41,11 @@ def separate():
     return _separate_rollout(_actions())
 
 
-@pytest.mark.parametrize("poll_s", [POLL_S, 0.0])
-def test_batched_env_steps_the_same_episodes_as_separate_envs(separate, poll_s):
+@pytest.mark.parametrize("poll_s, in_process_block", [(POLL_S, True), (0.0, True), (POLL_S, False)])
+def test_batched_env_steps_the_same_episodes_as_separate_envs(separate, poll_s, in_process_block):
     trajectory, finals = separate
     assert len(finals) >= NUM_ENVS  # the rollout does cross episode ends (autoreset is exercised)
-    vec = BatchedVectorEnv.make(ENV_ID, NUM_ENVS, num_workers=2, poll_s=poll_s)
+    vec = BatchedVectorEnv.make(ENV_ID, NUM_ENVS, num_workers=2, poll_s=poll_s, in_process_block=in_process_block)
     try:
         obs, _ = vec.reset(seed=0)
         batched, batched_finals = [obs], []
@@ -82,13 +82,16 @@ def test_sb3_view_reports_terminal_observations(separate):
         vec.close()
 
 
-def test_a_failing_worker_raises_in_the_main_process():
-    vec = BatchedVectorEnv.make(ENV_ID, 2, num_workers=2)
+def test_a_failing_block_raises_in_the_main_process():
+    vec = BatchedVectorEnv.make(ENV_ID, 2, num_workers=2)  # env 0 in this process, env 1 in a worker
     try:
         vec.reset(seed=0)
-        with pytest.raises(RuntimeError, match="worker 1 failed"):
-            vec.step(np.array([0, 7]))  # an action the env rejects, in the second worker's env
-        vec.step(np.array([0, 0]))  # both workers answered: the env is still usable
+        with pytest.raises(RuntimeError, match="block 1 failed"):
+            vec.step(np.array([0, 7]))  # an action the env rejects, in the worker's env
+        vec.step(np.array([0, 0]))  # every block answered: the env is still usable
+        with pytest.raises(ValueError, match="action must be"):
+            vec.step(np.array([7, 0]))  # in this process's env: its own exception
+        assert vec.get_attr("render_mode") == (None, None)  # the worker's answer to that step was read
     finally:
         vec.close()
 
@@ -96,6 +99,8 @@ def test_a_failing_worker_raises_in_the_main_process():
 def test_bad_arguments_are_rejected():
     with pytest.raises(ValueError, match="num_workers"):
         BatchedVectorEnv.make(ENV_ID, 2, num_workers=3)
+    with pytest.raises(ValueError, match="in_process_block"):
+        BatchedVectorEnv.make(ENV_ID, 2, num_workers=1, in_process_block=1)
     for poll_s in (-0.001, 2.0, "1ms", True):
         with pytest.raises(ValueError, match="poll_s"):
             BatchedVectorEnv.make(ENV_ID, 2, num_workers=1, poll_s=poll_s)

@@ -29,6 +29,8 @@ def ray_session(address: str | None = None, num_cpus: int | None = None):
 
 
 def training_cpus(ray, n_workers: int | None) -> int:
-    """CPUs one training run reserves: its env workers (``n_workers``; None counts as 2, the batched
-    env's default on this project's 2-core machines) and its learner, at most the cluster's CPUs."""
-    return min((n_workers or 2) + 1, int(ray.cluster_resources().get("CPU", 1)))
+    """CPUs one training run reserves: one per process of its batched vector env (``n_workers``;
+    None counts as 2, the batched env's default on this project's 2-core machines), of which the
+    run's own process is one, stepping a block between its learner's updates; at most the
+    cluster's CPUs."""
+    return min(n_workers or 2, int(ray.cluster_resources().get("CPU", 1)))

@@ -14,8 +14,8 @@ Each trial writes the base config with its values into its own directory and tra
 (``train.train``); its score is the run's best validation success (``train.selection``, which reads
 the ``validation`` suite and refuses any other), the same figure that picks a run's ``best.zip``.
 The best trial's config is written to ``OUT/best.yml``.  Ray Tune (the ``distributed`` extra) does
-the search and the scheduling: each trial reserves its env workers and its learner
-(``n_workers`` + 1 CPUs), on a local Ray instance or the cluster at ``--address``.
+the search and the scheduling: each trial reserves a CPU per process of its vector env
+(``n_workers``, the learner's process among them), on a local Ray instance or the cluster at ``--address``.
 """
 
 from __future__ import annotations

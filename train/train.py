@@ -379,8 +379,8 @@ def parse_seeds(text: str) -> list[int]:
 def run(args: argparse.Namespace) -> dict:
     """``--seed S --out DIR`` trains one run in DIR; ``--seeds 0,1,2 --out DIR`` one per seed in
     DIR/seed-S: one after the other (``--backend local``), or as Ray tasks on a cluster
-    (``--backend ray [--address ADDR]``, each task reserving ``n_workers`` + 1 CPUs: the env
-    workers and the learner)."""
+    (``--backend ray [--address ADDR]``, each task reserving ``n_workers`` CPUs: the processes
+    of its vector env, the learner's among them)."""
     if not args.seeds:
         return train(args.algo, args.seed, args.steps, args.out, args.config)
     seeds = parse_seeds(args.seeds)

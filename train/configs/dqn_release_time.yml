@@ -3,7 +3,7 @@
 # its `--algo dqn` with this file trains plain DQN with no exploration at all (epsilon 0).
 handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
-  n_envs: 8                 # on 2 worker processes of 4 envs each (the batched vector env)
+  n_envs: 8                 # 2 blocks of 4 (the batched vector env: this process and one worker)
   n_timesteps: !!float 1.0e5
   env_wrapper: train.wrappers.CollapseAfterRelease
   env_kwargs: {observation: features}
