@@ -1,4 +1,4 @@
-"""``handover bench`` (scale section): vector envs and harness backends against one env in this process.
+"""``handover bench`` (scale section): vector envs and harness backends against envs stepped in this process.
 
 All figures come from one run of ``run_scale_bench``, every rate from hold-only steps on the same
 object (a cube, so every process's grasp bank is warm after its first reset).  Every env below is
@@ -6,22 +6,36 @@ built and warmed up first; then ``ROUNDS`` rounds in which each of them steps ``
 steps in turn (``eval.rounds``: slow spells of the shared machine fall on all of them alike), and
 each rate is its fastest round.  Every round's rate is in ``scale_rounds``.
 
-- ``inprocess_steps_per_s``: one env stepped in this process;
+Each speed-up divides by envs stepped one after the other in this process that play the same
+episodes: the same seeds (env ``i`` gets seed ``i``, as a vector env reset with seed 0 seeds its
+envs), the same steps per env and round, so every round of both covers the same stretch of the
+same episodes.  An env's cost per step depends on its episode (the person's pushes and pulls
+change the contacts): one env on seed 0 stepped 8-10 % faster than the 16 envs of seeds 0-15 in
+turn (16 envs all on seed 0: 1-5 %), which a ratio to one env would count against the vector env.
+
+- ``inprocess_steps_per_s``: the 16 envs (2 blocks of ``ENVS_PER_WORKER``, seeds 0-15) stepped in
+  turn in this process, a block at a time (``InProcessBlocks``), the baseline of every 16-env
+  figure; ``inprocess_8_envs_steps_per_s``: one such block (seeds 0-7), the baseline of the 8-env
+  figures; ``inprocess_one_env_steps_per_s``: one env on seed 0, the baseline of Gymnasium's async
+  env figures (1 and 2 envs, seeds 0 and 0-1) and of ``batched2_over_one_env``;
 - ``async2_over_inprocess``: Gymnasium's ``AsyncVectorEnv`` (one env per process, a pipe round
   trip per env per step) with 2 workers, over the in-process rate — the figure before batching;
   ``vec1_over_inprocess``: the same with 1 worker (the round trip's cost), and ``vec2_speedup``:
   2 of its workers over 1;
 - ``batched2_over_inprocess``: ``handover_gym.vector.BatchedVectorEnv`` as built by default, 2
   blocks of ``ENVS_PER_WORKER`` envs, the first stepped in this process and the second by a worker
-  process (one message per step), over the in-process rate (goal >= 1.8 on 2 cores), and
-  ``batched2_per_worker_over_inprocess``, half that (goal >= 0.9);
+  process (one message per step), over the in-process rate of the same 16 envs (goal >= 1.8 on 2
+  cores), and ``batched2_per_worker_over_inprocess``, half that (goal >= 0.9);
+  ``batched2_over_one_env``: the same rate over one env on seed 0 (the ratio as earlier benches
+  took it);
   ``batched2_blocking_over_inprocess``: the same with processes that block for each message at once
   (``poll_s=0``), the figure without the poll; ``batched2_subprocesses_over_inprocess``: both blocks
   on worker processes while this one waits (``in_process_block=False``);
   ``batched2_4_per_worker_over_inprocess``: 2 blocks of 4 envs, as ``train.py``'s PPO and DQN
-  configs step them (8 envs, 2 workers);
+  configs step them (8 envs, 2 workers), over the 8 envs' in-process rate;
 - ``batched1_worker_process_over_inprocess``: one worker process of ``ENVS_PER_WORKER`` envs while
-  this process waits, over the in-process rate: the round trip's cost, paid once per block;
+  this process waits, over the same 8 envs' in-process rate: the round trip's cost, paid once per
+  block;
 - ``independent2_over_inprocess``: 2 processes each stepping a block of ``ENVS_PER_WORKER`` envs on
   their own, one message per round and none per step, over the in-process rate: what two processes
   of env stepping reach on this machine without any synchronisation, the ceiling of every vector
@@ -32,15 +46,19 @@ each rate is its fastest round.  Every round's rate is in ``scale_rounds``.
 - ``harness_local_episodes_per_s``, ``harness_ray_episodes_per_s`` and ``ray_over_local``: the
   harness on the first ``HARNESS_EPISODES`` of ``validation`` with ``never``, 2 workers, start-up
   included (pool spawn, Ray's local instance) as a user meets it (goal >= 0.8), the fastest of
-  ``HARNESS_ROUNDS`` interleaved rounds.
+  ``HARNESS_ROUNDS`` interleaved rounds; ``ray_over_local_per_episode``: the same ratio of the
+  episodes' own times (their records' ``wall_s``), without the backends' start-up, hand-offs and
+  shut-down: how fast a Ray actor plays an episode against a local worker.
 """
 
 from __future__ import annotations
 
+import json
 import multiprocessing as mp
 import tempfile
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -50,7 +68,7 @@ from handover_gym.vector import START_METHOD, BatchedVectorEnv, make_env_fn
 
 ENV_ID = "handover_gym/ShadowHandover-v1"
 OBJECT = {"shape": "cube"}
-ROUNDS = 5
+ROUNDS = 10
 ROUND_STEPS = 1600  # env steps per env and round (a multiple of every vector env's num_envs)
 WARMUP_STEPS = 50  # steps per env that close every process's grasps before the rounds
 ENVS_PER_WORKER = 8
@@ -66,6 +84,36 @@ def hold_steps(envs, steps_each: int) -> None:
             _, _, terminated, truncated, _ = env.step(0)
             if terminated or truncated:
                 env.reset()
+
+
+class InProcessBlocks:
+    """``blocks`` blocks of ``block`` envs (made as the batched env's workers make them, seeded
+    0 on as it seeds them), stepped one after the other in this process: the work of a vector env
+    of ``blocks * block`` envs, without any parallelism."""
+
+    def __init__(self, blocks: int, block: int):
+        self.num_envs = blocks * block
+        self.blocks = [[make_env_fn(ENV_ID, object=OBJECT)() for _ in range(block)] for _ in range(blocks)]
+        for b, envs in enumerate(self.blocks):
+            for i, env in enumerate(envs):
+                env.reset(seed=b * block + i)
+        for envs in self.blocks:
+            hold_steps(envs, WARMUP_STEPS)
+
+    def timer(self):
+        """A timer of ``ROUND_STEPS`` env steps, ``ROUND_STEPS / num_envs`` per env, block by block."""
+        def timer() -> float:
+            start = time.perf_counter()
+            for envs in self.blocks:
+                hold_steps(envs, ROUND_STEPS // self.num_envs)
+            return ROUND_STEPS / (time.perf_counter() - start)
+
+        return timer
+
+    def close(self) -> None:
+        for envs in self.blocks:
+            for env in envs:
+                env.close()
 
 
 def inprocess_timer(env, seed: int = 0):
@@ -166,21 +214,30 @@ class IndependentSteppers:
             process.join(timeout=5)
 
 
-def harness_timer(backend: str):
-    """A timer of the harness playing ``never`` on the first ``HARNESS_EPISODES`` of ``validation``
-    with 2 workers on ``backend``, start-up included (episodes per second)."""
-    from eval.harness import evaluate
-    from handover_gym.suites import load_suite
+class HarnessRuns:
+    """The harness playing ``never`` on the first ``HARNESS_EPISODES`` of ``validation`` with 2
+    workers on ``backend``, start-up included, as a timer (episodes per second); ``episode_s``
+    holds, per round timed, the seconds the episodes themselves took (their records' ``wall_s``,
+    summed), which leave out the backend's start-up, hand-offs and shut-down."""
 
-    suite = load_suite("validation")[:HARNESS_EPISODES]
+    def __init__(self, backend: str):
+        from handover_gym.suites import load_suite
 
-    def timer() -> float:
-        with tempfile.TemporaryDirectory() as out_dir:
-            start = time.perf_counter()
-            evaluate(suite, ["never"], out_dir, workers=2, backend=backend, progress=False)
-            return HARNESS_EPISODES / (time.perf_counter() - start)
+        self.backend, self.suite, self.episode_s = backend, load_suite("validation")[:HARNESS_EPISODES], []
 
-    return timer
+    def timer(self):
+        from eval.harness import EPISODES_FILE, evaluate
+
+        def timer() -> float:
+            with tempfile.TemporaryDirectory() as out_dir:
+                start = time.perf_counter()
+                evaluate(self.suite, ["never"], out_dir, workers=2, backend=self.backend, progress=False)
+                elapsed = time.perf_counter() - start
+                records = (Path(out_dir) / EPISODES_FILE).read_text().splitlines()
+            self.episode_s.append(sum(json.loads(line)["wall_s"] for line in records))
+            return HARNESS_EPISODES / elapsed
+
+        return timer
 
 
 def run_scale_bench() -> dict:
@@ -189,7 +246,9 @@ def run_scale_bench() -> dict:
 
     fn = make_env_fn(ENV_ID, object=OBJECT)
     envs = {
-        "inprocess": ShadowHandoverEnv(object=OBJECT),
+        "inprocess": InProcessBlocks(2, ENVS_PER_WORKER),
+        "inprocess_8_envs": InProcessBlocks(1, ENVS_PER_WORKER),
+        "inprocess_one_env": ShadowHandoverEnv(object=OBJECT),
         "async1": gym.make_vec(ENV_ID, num_envs=1, vectorization_mode="async", object=OBJECT),
         "async2": gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT),
         "batched2": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2),
@@ -200,7 +259,8 @@ def run_scale_bench() -> dict:
         "batched1_worker_process": BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1, in_process_block=False),
         "independent2": IndependentSteppers(2, ENVS_PER_WORKER),
     }
-    makers = {"inprocess": inprocess_timer, "independent2": IndependentSteppers.timer}
+    makers = {"inprocess": InProcessBlocks.timer, "inprocess_8_envs": InProcessBlocks.timer,
+              "inprocess_one_env": inprocess_timer, "independent2": IndependentSteppers.timer}
     try:
         timers = {name: makers.get(name, vector_timer)(env) for name, env in envs.items()}
         env_rounds = interleaved_rounds(timers, ROUNDS)
@@ -214,29 +274,39 @@ def run_scale_bench() -> dict:
         backends.append("ray")
     except ImportError:
         pass
-    harness_rounds = interleaved_rounds({backend: harness_timer(backend) for backend in backends}, HARNESS_ROUNDS)
+    runs = {backend: HarnessRuns(backend) for backend in backends}
+    harness_rounds = interleaved_rounds({backend: run.timer() for backend, run in runs.items()}, HARNESS_ROUNDS)
+    harness_rounds |= {f"{backend}_per_episode": [HARNESS_EPISODES / s for s in run.episode_s]
+                       for backend, run in runs.items()}
     return scale_figures(env_rounds, harness_rounds)
 
 
 def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, list[float]]) -> dict:
-    """The figures from every round's rates: env steps/s per env (``inprocess``, ``async1``,
-    ``async2``, ``batched2``, ``batched2_blocking``, ``batched2_subprocesses``,
-    ``batched2_4_per_worker``, ``batched1_worker_process``, ``independent2``, ``lockstep_bound``) and harness episodes/s per backend (``local``, and ``ray`` if measured);
-    each rate its fastest round."""
+    """The figures from every round's rates: env steps/s per env (``inprocess``,
+    ``inprocess_8_envs``, ``inprocess_one_env``, ``async1``, ``async2``, ``batched2``,
+    ``batched2_blocking``, ``batched2_subprocesses``, ``batched2_4_per_worker``,
+    ``batched1_worker_process``, ``independent2``, ``lockstep_bound``) and harness episodes/s per
+    backend (``local``, and ``ray`` if measured) and per backend's episode time alone
+    (``local_per_episode``, ``ray_per_episode``: episodes over their summed ``wall_s``, one
+    worker's rate); each rate its fastest round, each ratio over the
+    in-process envs of the same episodes (module docstring)."""
     rate, episodes_per_s = fastest(env_rounds), fastest(harness_rounds)
-    inprocess = rate["inprocess"]
+    inprocess, inprocess_8, one_env = rate["inprocess"], rate["inprocess_8_envs"], rate["inprocess_one_env"]
     figures = {
         "inprocess_steps_per_s": inprocess,
-        "async2_over_inprocess": rate["async2"] / inprocess,
-        "vec1_over_inprocess": rate["async1"] / inprocess,
+        "inprocess_8_envs_steps_per_s": inprocess_8,
+        "inprocess_one_env_steps_per_s": one_env,
+        "async2_over_inprocess": rate["async2"] / one_env,
+        "vec1_over_inprocess": rate["async1"] / one_env,
         "vec2_speedup": rate["async2"] / rate["async1"],
         "batched2_steps_per_s": rate["batched2"],
         "batched2_over_inprocess": rate["batched2"] / inprocess,
         "batched2_per_worker_over_inprocess": rate["batched2"] / 2 / inprocess,
+        "batched2_over_one_env": rate["batched2"] / one_env,
         "batched2_blocking_over_inprocess": rate["batched2_blocking"] / inprocess,
         "batched2_subprocesses_over_inprocess": rate["batched2_subprocesses"] / inprocess,
-        "batched2_4_per_worker_over_inprocess": rate["batched2_4_per_worker"] / inprocess,
-        "batched1_worker_process_over_inprocess": rate["batched1_worker_process"] / inprocess,
+        "batched2_4_per_worker_over_inprocess": rate["batched2_4_per_worker"] / inprocess_8,
+        "batched1_worker_process_over_inprocess": rate["batched1_worker_process"] / inprocess_8,
         "independent2_over_inprocess": rate["independent2"] / inprocess,
         "lockstep_bound_over_inprocess": rate["lockstep_bound"] / inprocess,
         "envs_per_worker": ENVS_PER_WORKER,
@@ -245,6 +315,7 @@ def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, 
     if "ray" in episodes_per_s:
         figures["harness_ray_episodes_per_s"] = episodes_per_s["ray"]
         figures["ray_over_local"] = episodes_per_s["ray"] / episodes_per_s["local"]
+        figures["ray_over_local_per_episode"] = episodes_per_s["ray_per_episode"] / episodes_per_s["local_per_episode"]
     every_round = {f"{name}_steps_per_s": values for name, values in env_rounds.items()}
-    every_round |= {f"harness_{backend}_episodes_per_s": values for backend, values in harness_rounds.items()}
+    every_round |= {f"harness_{name}_episodes_per_s": values for name, values in harness_rounds.items()}
     return figures | {"scale_rounds": every_round}

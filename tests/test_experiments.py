@@ -41,30 +41,56 @@ def test_bench_takes_every_figure_from_the_fastest_round(monkeypatch):
 
 
 def test_scale_figures_divide_the_fastest_rounds_and_keep_every_round():
-    """Each rate is its fastest round (whichever round that is), each ratio divides two such rates."""
+    """Each rate is its fastest round (whichever round that is), each ratio divides two such rates,
+    the denominator the in-process envs of the same episodes (16 envs, 8 envs or one env)."""
     from eval.bench_scale import scale_figures
 
-    env_rounds = {"inprocess": [100.0, 200.0, 150.0], "async1": [50.0, 40.0, 60.0], "async2": [90.0, 120.0, 80.0],
+    env_rounds = {"inprocess": [100.0, 200.0, 150.0], "inprocess_8_envs": [250.0, 180.0, 200.0],
+                  "inprocess_one_env": [300.0, 240.0, 280.0],
+                  "async1": [50.0, 40.0, 60.0], "async2": [90.0, 120.0, 80.0],
                   "batched2": [300.0, 260.0, 370.0], "batched2_blocking": [250.0, 200.0, 240.0],
                   "batched2_subprocesses": [310.0, 320.0, 330.0],
-                  "batched2_4_per_worker": [280.0, 290.0, 250.0], "batched1_worker_process": [180.0, 170.0, 150.0],
+                  "batched2_4_per_worker": [280.0, 290.0, 250.0], "batched1_worker_process": [180.0, 170.0, 225.0],
                   "independent2": [390.0, 380.0, 300.0], "lockstep_bound": [330.0, 350.0, 340.0]}
-    harness_rounds = {"local": [4.0, 5.0, 4.5], "ray": [4.5, 3.0, 4.0]}
+    harness_rounds = {"local": [4.0, 5.0, 4.5], "ray": [4.5, 3.0, 4.0],
+                      "local_per_episode": [3.0, 3.2, 3.1], "ray_per_episode": [2.8, 3.0, 2.7]}
     figures = scale_figures(env_rounds, harness_rounds)
     assert figures["inprocess_steps_per_s"] == 200.0
     assert figures["batched2_over_inprocess"] == pytest.approx(1.85)
     assert figures["batched2_per_worker_over_inprocess"] == pytest.approx(0.925)
+    assert figures["batched2_over_one_env"] == pytest.approx(370.0 / 300.0)
     assert figures["batched2_blocking_over_inprocess"] == pytest.approx(1.25)
     assert figures["batched2_subprocesses_over_inprocess"] == pytest.approx(1.65)
-    assert figures["batched2_4_per_worker_over_inprocess"] == pytest.approx(1.45)
+    assert figures["batched2_4_per_worker_over_inprocess"] == pytest.approx(290.0 / 250.0)
     assert figures["batched1_worker_process_over_inprocess"] == pytest.approx(0.9)
     assert figures["independent2_over_inprocess"] == pytest.approx(1.95)
     assert figures["lockstep_bound_over_inprocess"] == pytest.approx(1.75)
-    assert figures["async2_over_inprocess"] == pytest.approx(0.6) and figures["vec2_speedup"] == pytest.approx(2.0)
+    assert figures["async2_over_inprocess"] == pytest.approx(0.4) and figures["vec2_speedup"] == pytest.approx(2.0)
+    assert figures["vec1_over_inprocess"] == pytest.approx(0.2)
     assert figures["ray_over_local"] == pytest.approx(0.9)
+    assert figures["ray_over_local_per_episode"] == pytest.approx(3.0 / 3.2)
     assert figures["scale_rounds"]["batched2_steps_per_s"] == env_rounds["batched2"]
     assert figures["scale_rounds"]["harness_ray_episodes_per_s"] == harness_rounds["ray"]
     assert "ray_over_local" not in scale_figures(env_rounds, {"local": [4.0]})
+
+
+def test_in_process_blocks_play_the_batched_envs_episodes():
+    """The baseline's envs are seeded as the batched env seeds its envs: after the same warm-up,
+    the next step gives the same observations, block by block."""
+    from eval import bench_scale
+    from handover_gym.vector import BatchedVectorEnv
+
+    baseline = bench_scale.InProcessBlocks(2, 1)
+    vec = BatchedVectorEnv.make(bench_scale.ENV_ID, 2, num_workers=1, object=bench_scale.OBJECT)
+    try:
+        vec.reset(seed=0)
+        for _ in range(bench_scale.WARMUP_STEPS + 1):
+            obs, *_ = vec.step(np.zeros(2, dtype=np.int64))
+        baseline_obs = [env.step(0)[0] for envs in baseline.blocks for env in envs]
+    finally:
+        vec.close()
+        baseline.close()
+    np.testing.assert_array_equal(np.stack(baseline_obs), obs)
 
 
 def test_lockstep_rate_waits_for_the_slowest_pass_of_every_batch():
