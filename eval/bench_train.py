@@ -1,8 +1,9 @@
 """``handover bench`` (training section): PPO's training rate against its own vector env's rate.
 
 All figures come from one run of ``run_train_bench``.  The env is ``train/configs/ppo.yml``'s (8
-envs on 2 workers of the batched vector env, its wrapper and frame stack, as ``train.train`` builds
-it), on one object (a cube, so that every worker's grasp bank is warm after its first resets).  Two
+envs in 2 blocks of the batched vector env, this process and one worker, its wrapper and frame
+stack, as ``train.train`` builds it), on one object (a cube, so that every process's grasp bank is
+warm after its first resets).  Two
 copies of it are built: one stepped alone, one PPO learns on; in each of ``ROUNDS`` interleaved
 rounds (``eval.rounds``) the first steps ``ROUND_STEPS`` env steps and PPO learns ``ROUND_STEPS``
 more (one rollout of n_steps x n_envs and its update), and each rate is its fastest round:
@@ -52,7 +53,7 @@ def run_train_bench(seed: int = 0) -> dict:
 
     from train.train import build_model, load_config, rollout_timer
 
-    torch.set_num_threads(1)  # as train.train: one core for the env workers' physics, one for the learner
+    torch.set_num_threads(1)  # as train.train
     hyperparams, settings = load_config("ppo")
     if hyperparams["n_steps"] * hyperparams["n_envs"] != ROUND_STEPS:
         raise ValueError(f"ppo.yml: n_steps x n_envs must be ROUND_STEPS={ROUND_STEPS} for one update per round")

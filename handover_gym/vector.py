@@ -9,11 +9,12 @@ memory, so the round trip is paid once per worker per batch (the design of EnvPo
 By default (``in_process_block``) the first block is stepped by this process itself, while the
 other ``num_workers - 1`` worker processes step theirs: on ``n`` cores that is ``n`` processes
 stepping, not ``n + 1`` of which one sits waiting, so no process has to be woken on a core another
-one needs, and both ends can poll.  Measured on this 2-core VM, 2 blocks of 8 envs (the fastest of
-12 interleaved rounds; ``handover bench`` gives these figures in every run): 1.62x one in-process
-env against 1.50x with two worker processes (medians 1.61x, 1.57x), where a lock-step env with
-hand-offs that cost nothing would reach 1.68x (``eval.bench_scale.lockstep_rate``); PPO on
-train.py's 8 envs trained at 2450 and 2306 env steps/s against 2110 and 2241 (two pairs).
+one needs, and both ends can poll.  Measured on this 2-core VM, 2 blocks of 8 envs, over the same
+envs stepped in one process (three runs of ``handover bench``): 1.66x, 1.61x, 1.80x against
+1.51x, 1.61x, 1.57x with both blocks on worker processes, where a lock-step env whose hand-offs
+cost nothing would reach 1.71x, 1.63x, 1.78x (``eval.bench_scale.lockstep_rate``); PPO on
+train.py's 8 envs trained at 2450 and 2306 env steps/s against 2110 and 2241 (two interleaved
+pairs).
 
 After each answer a process polls its pipe for up to ``poll_s`` (default ``POLL_S``, 1 ms) before
 it blocks.  On this machine's VM a process that blocks lets its vCPU halt, and waking it again

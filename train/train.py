@@ -319,7 +319,7 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
     import torch
     from stable_baselines3.common.logger import configure as configure_logger
 
-    torch.set_num_threads(1)  # 2 cores: one for the env workers' physics, one for the learner
+    torch.set_num_threads(1)  # this process steps a block of envs between updates; the other cores step the others
     out = Path(out)
     hyperparams, settings = load_config(algo, config)
     steps = int(steps if steps is not None else float(hyperparams["n_timesteps"]))
