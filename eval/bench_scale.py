@@ -10,8 +10,9 @@ Each speed-up divides by envs stepped one after the other in this process that p
 episodes: the same seeds (env ``i`` gets seed ``i``, as a vector env reset with seed 0 seeds its
 envs), the same steps per env and round, so every round of both covers the same stretch of the
 same episodes.  An env's cost per step depends on its episode (the person's pushes and pulls
-change the contacts): one env on seed 0 stepped 8-10 % faster than the 16 envs of seeds 0-15 in
-turn (16 envs all on seed 0: 1-5 %), which a ratio to one env would count against the vector env.
+change the contacts): one env on seed 0 stepped 6-10 % faster than the 16 envs of seeds 0-15 in
+turn, and 1-5 % faster than 16 envs all on seed 0 (so it is the episodes, not the number of envs),
+which a ratio to one env would count against the vector env.
 
 - ``inprocess_steps_per_s``: the 16 envs (2 blocks of ``ENVS_PER_WORKER``, seeds 0-15) stepped in
   turn in this process, a block at a time (``InProcessBlocks``), the baseline of every 16-env
@@ -288,8 +289,8 @@ def scale_figures(env_rounds: dict[str, list[float]], harness_rounds: dict[str, 
     ``batched1_worker_process``, ``independent2``, ``lockstep_bound``) and harness episodes/s per
     backend (``local``, and ``ray`` if measured) and per backend's episode time alone
     (``local_per_episode``, ``ray_per_episode``: episodes over their summed ``wall_s``, one
-    worker's rate); each rate its fastest round, each ratio over the
-    in-process envs of the same episodes (module docstring)."""
+    worker's rate); each rate its fastest round, each ratio over the in-process envs of the same
+    episodes (module docstring)."""
     rate, episodes_per_s = fastest(env_rounds), fastest(harness_rounds)
     inprocess, inprocess_8, one_env = rate["inprocess"], rate["inprocess_8_envs"], rate["inprocess_one_env"]
     figures = {
