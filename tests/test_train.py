@@ -413,3 +413,26 @@ def test_exploration_setting_is_checked(tmp_path):
         path.write_text(yaml.safe_dump(data))
         with pytest.raises(ValueError, match="exploration"):
             load_config(algo, path)
+
+
+def test_a_run_that_fails_closes_its_vector_env(monkeypatch, tmp_path):
+    """The env's worker processes end with the run, also when the run fails (here: its
+    validation pool cannot start)."""
+    import train.train as train_module
+
+    closed = []
+
+    class RecordedEnv:
+        def close(self):
+            closed.append(True)
+
+    def pool_that_cannot_start(*args, **kwargs):
+        raise RuntimeError("the validation pool could not start")
+
+    monkeypatch.setattr(train_module, "make_vec_env_for", lambda *args, **kwargs: RecordedEnv())
+    monkeypatch.setattr(train_module, "build_model", lambda *args, **kwargs: object())
+    monkeypatch.setattr(train_module, "eval_workers", lambda settings: 2)
+    monkeypatch.setattr(train_module, "ValidationPool", pool_that_cannot_start)
+    with pytest.raises(RuntimeError, match="could not start"):
+        train("ppo", 0, 16, tmp_path / "run")
+    assert closed == [True]

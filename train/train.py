@@ -89,6 +89,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -326,18 +327,21 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     out.mkdir(parents=True, exist_ok=True)
-    env = make_vec_env_for(hyperparams, seed, settings["n_workers"])
-    checkpoint = latest_checkpoint(out)
-    if checkpoint is None:
-        model = build_model(algo, hyperparams, settings, env, seed)
-    else:
-        model = model_class(algo, settings).load(checkpoint, env=env, device="cpu")
-        if algo == "dqn" and _buffer_path(checkpoint).exists():
-            model.load_replay_buffer(_buffer_path(checkpoint))
-    env_kwargs = hyperparams.get("env_kwargs") or {}
-    workers = eval_workers(settings)
-    pool = ValidationPool(algo, settings["eval_episodes"], env_kwargs, workers) if workers > 1 else None
-    try:
+    with ExitStack() as cleanup:  # the env's and the pool's processes end however the run ends
+        env = make_vec_env_for(hyperparams, seed, settings["n_workers"])
+        cleanup.callback(env.close)
+        checkpoint = latest_checkpoint(out)
+        if checkpoint is None:
+            model = build_model(algo, hyperparams, settings, env, seed)
+        else:
+            model = model_class(algo, settings).load(checkpoint, env=env, device="cpu")
+            if algo == "dqn" and _buffer_path(checkpoint).exists():
+                model.load_replay_buffer(_buffer_path(checkpoint))
+        env_kwargs = hyperparams.get("env_kwargs") or {}
+        workers = eval_workers(settings)
+        pool = ValidationPool(algo, settings["eval_episodes"], env_kwargs, workers) if workers > 1 else None
+        if pool is not None:
+            cleanup.callback(pool.close)
         validation, timer, saver = _callbacks(algo, settings, out, env_kwargs, pool)
         started_steps, started = model.num_timesteps, time.perf_counter()
         # SB3's own figures (losses, exploration rate, episode returns) in the run, one file per session
@@ -349,12 +353,8 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
         if not history or history[-1]["timesteps"] < model.num_timesteps:
             validation.evaluate()  # the last steps always get an evaluation
         wall_s = time.perf_counter() - started
-    finally:
-        if pool is not None:
-            pool.close()
-    model.save(out / FINAL_FILE)
-    save_checkpoint(model, algo, out)
-    env.close()
+        model.save(out / FINAL_FILE)
+        save_checkpoint(model, algo, out)
     trained = model.num_timesteps - started_steps
     info = {"algo": algo, "seed": seed, "env_id": ENV_ID, "steps": int(model.num_timesteps),
             "resumed_from": None if checkpoint is None else checkpoint.name, "hyperparams": hyperparams,
