@@ -59,6 +59,7 @@ import multiprocessing as mp
 import tempfile
 import time
 from collections.abc import Sequence
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -246,29 +247,31 @@ def run_scale_bench() -> dict:
     import gymnasium as gym
 
     fn = make_env_fn(ENV_ID, object=OBJECT)
-    envs = {
-        "inprocess": InProcessBlocks(2, ENVS_PER_WORKER),
-        "inprocess_8_envs": InProcessBlocks(1, ENVS_PER_WORKER),
-        "inprocess_one_env": ShadowHandoverEnv(object=OBJECT),
-        "async1": gym.make_vec(ENV_ID, num_envs=1, vectorization_mode="async", object=OBJECT),
-        "async2": gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT),
-        "batched2": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2),
-        "batched2_blocking": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2, poll_s=0.0),
-        "batched2_subprocesses": BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2,
-                                                  in_process_block=False),
-        "batched2_4_per_worker": BatchedVectorEnv([fn] * 8, num_workers=2),
-        "batched1_worker_process": BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1, in_process_block=False),
-        "independent2": IndependentSteppers(2, ENVS_PER_WORKER),
+    builders = {
+        "inprocess": lambda: InProcessBlocks(2, ENVS_PER_WORKER),
+        "inprocess_8_envs": lambda: InProcessBlocks(1, ENVS_PER_WORKER),
+        "inprocess_one_env": lambda: ShadowHandoverEnv(object=OBJECT),
+        "async1": lambda: gym.make_vec(ENV_ID, num_envs=1, vectorization_mode="async", object=OBJECT),
+        "async2": lambda: gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", object=OBJECT),
+        "batched2": lambda: BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2),
+        "batched2_blocking": lambda: BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2, poll_s=0.0),
+        "batched2_subprocesses": lambda: BatchedVectorEnv([fn] * (2 * ENVS_PER_WORKER), num_workers=2,
+                                                          in_process_block=False),
+        "batched2_4_per_worker": lambda: BatchedVectorEnv([fn] * 8, num_workers=2),
+        "batched1_worker_process": lambda: BatchedVectorEnv([fn] * ENVS_PER_WORKER, num_workers=1,
+                                                            in_process_block=False),
+        "independent2": lambda: IndependentSteppers(2, ENVS_PER_WORKER),
     }
     makers = {"inprocess": InProcessBlocks.timer, "inprocess_8_envs": InProcessBlocks.timer,
               "inprocess_one_env": inprocess_timer, "independent2": IndependentSteppers.timer}
-    try:
+    with ExitStack() as cleanup:  # every env built is closed, also when a later one fails to build
+        envs = {}
+        for name, build in builders.items():
+            envs[name] = build()
+            cleanup.callback(envs[name].close)
         timers = {name: makers.get(name, vector_timer)(env) for name, env in envs.items()}
         env_rounds = interleaved_rounds(timers, ROUNDS)
         env_rounds["lockstep_bound"] = envs["independent2"].lockstep_rates
-    finally:
-        for env in envs.values():
-            env.close()
     backends = ["local"]
     try:
         import ray  # noqa: F401
