@@ -228,6 +228,7 @@ class BatchedVectorEnv(VectorEnv):
             self._gather()  # every worker has built its envs
         except Exception:
             self.close_extras()
+            self.closed = True  # so that the collector's close() does not close it twice
             raise
         self.single_observation_space, self.single_action_space = obs_space, act_space
         self.metadata = {**env_metadata, "autoreset_mode": AutoresetMode.SAME_STEP}

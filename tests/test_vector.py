@@ -96,6 +96,20 @@ def test_a_failing_block_raises_in_the_main_process():
         vec.close()
 
 
+def _env_that_cannot_be_built():
+    raise RuntimeError("this env cannot be built")
+
+
+def test_an_env_that_cannot_be_built_fails_the_constructor_and_ends_every_worker():
+    from handover_gym.vector import make_env_fn
+
+    fns = [make_env_fn(ENV_ID)] * 2 + [_env_that_cannot_be_built]  # blocks: this process, worker 1, worker 2
+    children_before = set(mp.active_children())
+    with pytest.raises(RuntimeError, match="block 2 failed(.|\n)*this env cannot be built"):
+        BatchedVectorEnv(fns, num_workers=3)
+    assert set(mp.active_children()) <= children_before  # worker 1, which had built its env, was closed too
+
+
 def test_bad_arguments_are_rejected():
     with pytest.raises(ValueError, match="num_workers"):
         BatchedVectorEnv.make(ENV_ID, 2, num_workers=3)
