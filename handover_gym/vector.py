@@ -81,7 +81,7 @@ def make_env_fn(env_id: str, **env_kwargs) -> Callable[[], gym.Env]:
     return partial(gym.make, env_id, disable_env_checker=True, **env_kwargs)
 
 
-def _next_command(conn, poll_s: float) -> tuple:
+def _next_message(conn, poll_s: float) -> tuple:
     """The next message on ``conn``: polled for up to ``poll_s``, then waited for blocking.  Between
     polls the process yields its core, so that another process that needs it (the main process
     waking to gather the answers, when it steps no block itself) need not wait for a polling
@@ -151,7 +151,7 @@ def _worker(conn, env_fns, first: int, buffers: dict, obs_shape: tuple, obs_dtyp
         conn.send(("error", traceback.format_exc()))
         return
     while True:
-        command, payload = _next_command(conn, poll_s)
+        command, payload = _next_message(conn, poll_s)
         try:
             conn.send(("ok", block.run(command, payload)))
         except Exception:
@@ -331,7 +331,7 @@ class BatchedVectorEnv(VectorEnv):
         replies = []
         for conn, process in zip(self._conns, self._processes):  # all of them, so no answer is left unread
             try:
-                replies.append(_next_command(conn, self._answer_poll_s))
+                replies.append(_next_message(conn, self._answer_poll_s))
             except EOFError:
                 process.join(timeout=1)
                 replies.append(("error", f"the worker process exited (code {process.exitcode})"))

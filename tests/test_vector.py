@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import handover_gym  # noqa: F401
-from handover_gym.vector import POLL_S, BatchedVectorEnv, _next_command
+from handover_gym.vector import POLL_S, BatchedVectorEnv, _next_message
 
 ENV_ID = "handover_gym/ShadowHandover-v1"
 NUM_ENVS, STEPS = 3, 260
@@ -120,17 +120,17 @@ def test_bad_arguments_are_rejected():
             BatchedVectorEnv.make(ENV_ID, 2, num_workers=1, poll_s=poll_s)
 
 
-def test_a_worker_polls_for_its_next_command_then_blocks_for_it():
+def test_a_worker_polls_for_its_next_message_then_blocks_for_it():
     """A message already waiting is taken at once; with none, the worker polls (on its core) for
     ``poll_s`` and then sleeps until the message comes: its CPU time is about ``poll_s``, not the wait."""
     main_end, worker_end = mp.Pipe()
     main_end.send(("step", None))
-    assert _next_command(worker_end, 0.05) == ("step", None)
+    assert _next_message(worker_end, 0.05) == ("step", None)
 
     poll_s, late_s = 0.05, 0.4
     threading.Timer(late_s, main_end.send, args=(("reset", 3),)).start()
     wall, cpu = time.perf_counter(), time.thread_time()
-    assert _next_command(worker_end, poll_s) == ("reset", 3)
+    assert _next_message(worker_end, poll_s) == ("reset", 3)
     wall, cpu = time.perf_counter() - wall, time.thread_time() - cpu
     assert wall >= late_s * 0.9  # it waited for the message
     assert poll_s * 0.2 <= cpu <= late_s / 2  # it polled, then it slept
