@@ -92,6 +92,16 @@ def _next_message(conn, poll_s: float) -> tuple:
     return conn.recv()
 
 
+def _buffer_views(buffers: dict, obs_shape: tuple, obs_dtype: str, num_envs: int) -> tuple[np.ndarray, ...]:
+    """(observations, actions, rewards, terminated, truncated) of every env, as arrays over the
+    shared buffers."""
+    return (np.frombuffer(buffers["obs"], dtype=obs_dtype).reshape(num_envs, *obs_shape),
+            np.frombuffer(buffers["actions"], dtype=ACTION_DTYPE),
+            np.frombuffer(buffers["rewards"], dtype=np.float64),
+            np.frombuffer(buffers["terminated"], dtype=np.bool_),
+            np.frombuffer(buffers["truncated"], dtype=np.bool_))
+
+
 class _EnvBlock:
     """Envs ``first .. first + len(envs) - 1`` of a batched env, stepped in turn, writing their
     observations, rewards and flags into the shared buffers; ``run`` carries out one command."""
@@ -99,11 +109,8 @@ class _EnvBlock:
     def __init__(self, envs: list, first: int, buffers: dict, obs_shape: tuple, obs_dtype: str, num_envs: int):
         self.envs = envs
         block = slice(first, first + len(envs))
-        self.obs = np.frombuffer(buffers["obs"], dtype=obs_dtype).reshape(num_envs, *obs_shape)[block]
-        self.actions = np.frombuffer(buffers["actions"], dtype=ACTION_DTYPE)[block]
-        self.rewards = np.frombuffer(buffers["rewards"], dtype=np.float64)[block]
-        self.terminated = np.frombuffer(buffers["terminated"], dtype=np.bool_)[block]
-        self.truncated = np.frombuffer(buffers["truncated"], dtype=np.bool_)[block]
+        self.obs, self.actions, self.rewards, self.terminated, self.truncated = (
+            view[block] for view in _buffer_views(buffers, obs_shape, obs_dtype, num_envs))
 
     def run(self, command: str, payload):
         """``command``'s answer: ``step`` the episode ends ``[(j, final obs, final info)]`` (j in the
@@ -204,14 +211,12 @@ class BatchedVectorEnv(VectorEnv):
             "terminated": ctx.RawArray("b", num_envs),
             "truncated": ctx.RawArray("b", num_envs),
         }
-        self._obs = np.frombuffer(self._buffers["obs"], dtype=obs_dtype).reshape(num_envs, *shape)
-        self._actions = np.frombuffer(self._buffers["actions"], dtype=ACTION_DTYPE)
-        self._rewards = np.frombuffer(self._buffers["rewards"], dtype=np.float64)
-        self._terminated = np.frombuffer(self._buffers["terminated"], dtype=np.bool_)
-        self._truncated = np.frombuffer(self._buffers["truncated"], dtype=np.bool_)
+        self._obs, self._actions, self._rewards, self._terminated, self._truncated = _buffer_views(
+            self._buffers, shape, obs_dtype.str, num_envs)
         self._conns, self._processes, self._main_block = [], [], None
         self._answer_poll_s = float(poll_s) if in_process_block else 0.0
-        for w in range(int(in_process_block), num_workers):
+        self._first_worker_block = int(in_process_block)  # blocks before it are stepped by this process
+        for w in range(self._first_worker_block, num_workers):
             lo, hi = int(self._bounds[w]), int(self._bounds[w + 1])
             parent, child = ctx.Pipe()
             process = ctx.Process(target=_worker, args=(child, list(env_fns[lo:hi]), lo, self._buffers, shape,
@@ -315,8 +320,7 @@ class BatchedVectorEnv(VectorEnv):
         """``command`` on every block (``payloads[w]`` to block ``w``; None: no payload), the answers
         in block order.  The workers get theirs first; this process's block runs meanwhile."""
         payloads = [None] * self.num_workers if payloads is None else payloads
-        first_worker_block = self.num_workers - len(self._conns)
-        for conn, payload in zip(self._conns, payloads[first_worker_block:]):
+        for conn, payload in zip(self._conns, payloads[self._first_worker_block:]):
             conn.send((command, payload))
         if self._main_block is None:
             return self._gather()
@@ -335,8 +339,7 @@ class BatchedVectorEnv(VectorEnv):
             except EOFError:
                 process.join(timeout=1)
                 replies.append(("error", f"the worker process exited (code {process.exitcode})"))
-        first_worker_block = self.num_workers - len(self._conns)
-        for w, (status, payload) in enumerate(replies, start=first_worker_block):
+        for w, (status, payload) in enumerate(replies, start=self._first_worker_block):
             if status == "error":
                 raise RuntimeError(f"BatchedVectorEnv worker process of block {w} failed:\n{payload}")
         return [payload for _, payload in replies]
