@@ -88,6 +88,16 @@ def hold_steps(envs, steps_each: int) -> None:
                 env.reset()
 
 
+def warmed_block(first: int, block: int) -> list:
+    """``block`` envs made as the batched env's workers make them, seeded ``first`` on as it seeds
+    them, each stepped ``WARMUP_STEPS`` times (which closes the process's grasps)."""
+    envs = [make_env_fn(ENV_ID, object=OBJECT)() for _ in range(block)]
+    for i, env in enumerate(envs):
+        env.reset(seed=first + i)
+    hold_steps(envs, WARMUP_STEPS)
+    return envs
+
+
 class InProcessBlocks:
     """``blocks`` blocks of ``block`` envs (made as the batched env's workers make them, seeded
     0 on as it seeds them), stepped one after the other in this process: the work of a vector env
@@ -95,12 +105,7 @@ class InProcessBlocks:
 
     def __init__(self, blocks: int, block: int):
         self.num_envs = blocks * block
-        self.blocks = [[make_env_fn(ENV_ID, object=OBJECT)() for _ in range(block)] for _ in range(blocks)]
-        for b, envs in enumerate(self.blocks):
-            for i, env in enumerate(envs):
-                env.reset(seed=b * block + i)
-        for envs in self.blocks:
-            hold_steps(envs, WARMUP_STEPS)
+        self.blocks = [warmed_block(b * block, block) for b in range(blocks)]
 
     def timer(self):
         """A timer of ``ROUND_STEPS`` env steps, ``ROUND_STEPS / num_envs`` per env, block by block."""
@@ -152,16 +157,10 @@ def vector_timer(envs, seed: int = 0):
 
 
 def _step_block_on_request(conn, first: int, block: int) -> None:
-    """An independent stepper's process: builds ``block`` envs (seeds ``first`` on, as the batched
-    env seeds its envs), warms them up, then for each request of ``steps`` steps them
-    ``steps // block`` times each and answers with the seconds of each pass over the block; None
-    ends it."""
-    envs = [make_env_fn(ENV_ID, object=OBJECT)() for _ in range(block)]
-    for i, env in enumerate(envs):
-        env.reset(seed=first + i)
-    for _ in range(WARMUP_STEPS):
-        for env in envs:
-            env.step(0)
+    """An independent stepper's process: builds its block (``warmed_block``), then for each request
+    of ``steps`` steps it ``steps // block`` times and answers with the seconds of each pass over
+    the block; None ends it."""
+    envs = warmed_block(first, block)
     conn.send("ready")
     while (steps := conn.recv()) is not None:
         pass_s = np.empty(steps // block)
