@@ -44,6 +44,13 @@ Semantics (Gymnasium 1.x ``VectorEnv``):
   ``infos["final_obs"]`` / ``infos["final_info"]`` (masks ``infos["_final_obs"]``,
   ``infos["_final_info"]``), as in Gymnasium's ``SyncVectorEnv`` with that mode.  The reset draws
   the next scenario from the env's own generator, exactly as a single env reset without a seed.
+- ``step`` takes one action per env, each 0 (hold) or 1 (release), as integers or booleans: a
+  float such as 0.7 is refused (``ValueError``), as the single env refuses it, before any env
+  steps.
+- A worker process that dies (killed, out of memory) is a ``RuntimeError`` naming its block, at
+  the call that finds it; the env then closes itself (the other workers end), since the dead
+  block's episodes are lost.  Any call after ``close()`` is Gymnasium's
+  ``ClosedEnvironmentError``, as in its ``AsyncVectorEnv``.
 - Per-step infos of envs still running are not sent back (they are the simulator's ground truth,
   which a policy never reads; transporting them would double the cost of a step).  Episode-end
   infos, with the outcome, always are.
@@ -62,12 +69,14 @@ from functools import partial
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.error import ClosedEnvironmentError
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 ACTION_DTYPE = np.int64
 POLL_S = 0.001  # how long a worker polls for the next command before it blocks (module docstring)
 START_METHOD = "spawn"  # the env uses numba and MuJoCo: no fork of a process that may run threads
+CLOSE_WAIT_S = 5.0  # how long ``close`` waits for a worker to answer and end before it terminates it
 
 
 def available_cores() -> int:
@@ -232,8 +241,9 @@ class BatchedVectorEnv(VectorEnv):
                 self._main_block = _EnvBlock(envs, 0, self._buffers, shape, obs_dtype.str, num_envs)
             self._gather()  # every worker has built its envs
         except Exception:
-            self.close_extras()
-            self.closed = True  # so that the collector's close() does not close it twice
+            if not self.closed:  # (a worker that died has closed it already)
+                self.close_extras()
+                self.closed = True  # so that the collector's close() does not close it twice
             raise
         self.single_observation_space, self.single_action_space = obs_space, act_space
         self.metadata = {**env_metadata, "autoreset_mode": AutoresetMode.SAME_STEP}
@@ -263,6 +273,7 @@ class BatchedVectorEnv(VectorEnv):
     def reset_each(self, seeds: Sequence[int | None], options: Sequence[dict | None]) -> list[dict]:
         """Reset env ``i`` with ``seeds[i]`` and ``options[i]``; the observations are then in
         ``observations``; returns the envs' reset infos in env order."""
+        self._check_open("reset")
         payloads = [(list(seeds[block]), list(options[block])) for block in self._blocks()]
         return [info for block in self._run("reset", payloads) for info in block]
 
@@ -272,9 +283,13 @@ class BatchedVectorEnv(VectorEnv):
         return self._obs.copy()
 
     def step(self, actions):
+        self._check_open("step")
         actions = np.asarray(actions)
         if actions.shape != (self.num_envs,):
             raise ValueError(f"actions must have shape ({self.num_envs},), got {actions.shape}")
+        integral = np.issubdtype(actions.dtype, np.integer) or actions.dtype == np.bool_
+        if not integral or not np.isin(actions, (0, 1)).all():
+            raise ValueError(f"actions must be integers in {{0, 1}} (0 hold, 1 release), one per env, got {actions!r}")
         self._actions[:] = actions
         infos: dict = {}
         for w, finals in enumerate(self._run("step")):
@@ -285,6 +300,7 @@ class BatchedVectorEnv(VectorEnv):
 
     def call(self, name: str, *args, **kwargs) -> tuple:
         """``name(*args, **kwargs)`` on every env (or the attribute's value), in env order."""
+        self._check_open("call")
         payloads = [(name, args, kwargs)] * self.num_workers
         return tuple(result for block in self._run("call", payloads) for result in block)
 
@@ -292,24 +308,29 @@ class BatchedVectorEnv(VectorEnv):
         return self.call(name)
 
     def set_attr(self, name: str, values) -> None:
+        self._check_open("set_attr")
         values = list(values) if isinstance(values, (list, tuple)) else [values] * self.num_envs
         if len(values) != self.num_envs:
             raise ValueError(f"values: one per env ({self.num_envs}) or a single value, got {len(values)}")
         self._run("set_attr", [(name, values[block]) for block in self._blocks()])
 
     def close_extras(self, **kwargs) -> None:
+        """Close every env; a worker that does not answer within ``CLOSE_WAIT_S`` (or has died) is
+        terminated."""
         for conn in self._conns:
             try:
                 conn.send(("close", None))
-                conn.recv()
-            except (BrokenPipeError, EOFError):
+                if conn.poll(CLOSE_WAIT_S):
+                    conn.recv()
+            except (OSError, EOFError):  # the worker is gone: nothing to close there
                 pass
         if self._main_block is not None:
             self._main_block.run("close", None)
         for process in self._processes:
-            process.join(timeout=5)
+            process.join(timeout=CLOSE_WAIT_S)
             if process.is_alive():
                 process.terminate()
+                process.join()
 
     # -- helpers ----------------------------------------------------------------------------------
     def _blocks(self) -> list[slice]:
@@ -320,8 +341,12 @@ class BatchedVectorEnv(VectorEnv):
         """``command`` on every block (``payloads[w]`` to block ``w``; None: no payload), the answers
         in block order.  The workers get theirs first; this process's block runs meanwhile."""
         payloads = [None] * self.num_workers if payloads is None else payloads
-        for conn, payload in zip(self._conns, payloads[self._first_worker_block:]):
-            conn.send((command, payload))
+        for w, (conn, payload) in enumerate(zip(self._conns, payloads[self._first_worker_block:]),
+                                            start=self._first_worker_block):
+            try:
+                conn.send((command, payload))
+            except OSError:  # a broken pipe or a reset connection: the worker is gone
+                self._worker_died(w)
         if self._main_block is None:
             return self._gather()
         try:
@@ -333,13 +358,25 @@ class BatchedVectorEnv(VectorEnv):
     def _gather(self) -> list:
         """One answer per worker process, in worker order; a worker's exception is raised here."""
         replies = []
-        for conn, process in zip(self._conns, self._processes):  # all of them, so no answer is left unread
+        for w, conn in enumerate(self._conns, start=self._first_worker_block):  # all, so no answer is left unread
             try:
                 replies.append(_next_message(conn, self._answer_poll_s))
-            except EOFError:
-                process.join(timeout=1)
-                replies.append(("error", f"the worker process exited (code {process.exitcode})"))
+            except (EOFError, OSError):  # its end of the pipe closed (or was reset): the worker is gone
+                self._worker_died(w)
         for w, (status, payload) in enumerate(replies, start=self._first_worker_block):
             if status == "error":
                 raise RuntimeError(f"BatchedVectorEnv worker process of block {w} failed:\n{payload}")
         return [payload for _, payload in replies]
+
+    def _worker_died(self, w: int):
+        """Close the env (its other workers end) and raise the ``RuntimeError`` naming block ``w``."""
+        process = self._processes[w - self._first_worker_block]
+        process.join(timeout=1)
+        self.close_extras()
+        self.closed = True
+        raise RuntimeError(f"BatchedVectorEnv worker process of block {w} died (exit code {process.exitcode}); "
+                           "its episodes are lost and the env is closed")
+
+    def _check_open(self, what: str) -> None:
+        if self.closed:
+            raise ClosedEnvironmentError(f"BatchedVectorEnv: {what} after close()")

@@ -7,6 +7,7 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.error import ClosedEnvironmentError
 
 import handover_gym  # noqa: F401
 from handover_gym.vector import POLL_S, BatchedVectorEnv, _next_message
@@ -86,14 +87,69 @@ def test_a_failing_block_raises_in_the_main_process():
     vec = BatchedVectorEnv.make(ENV_ID, 2, num_workers=2)  # env 0 in this process, env 1 in a worker
     try:
         vec.reset(seed=0)
-        with pytest.raises(RuntimeError, match="block 1 failed"):
-            vec.step(np.array([0, 7]))  # an action the env rejects, in the worker's env
+        with pytest.raises(RuntimeError, match="block 1 failed(.|\n)*unknown key"):
+            vec.reset_each([0, 1], [None, {"no such option": 1}])  # an option the env rejects, in the worker's env
         vec.step(np.array([0, 0]))  # every block answered: the env is still usable
-        with pytest.raises(ValueError, match="action must be"):
-            vec.step(np.array([7, 0]))  # in this process's env: its own exception
-        assert vec.get_attr("render_mode") == (None, None)  # the worker's answer to that step was read
+        with pytest.raises(ValueError, match="unknown key"):
+            vec.reset_each([0, 1], [{"no such option": 1}, None])  # in this process's env: its own exception
+        assert vec.get_attr("render_mode") == (None, None)  # the worker's answer to that reset was read
     finally:
         vec.close()
+
+
+@pytest.mark.parametrize("actions", [[0.7, 0], [1.0, 0], [0, 7], [-1, 0]])
+def test_actions_the_single_env_refuses_are_refused_before_any_env_steps(actions):
+    """A float is refused, not truncated (0.7 -> 0), and so is an integer out of {0, 1}, in this
+    process, naming the allowed values; no env has stepped (the observations are unchanged)."""
+    vec = BatchedVectorEnv.make(ENV_ID, 2, num_workers=2)
+    try:
+        obs, _ = vec.reset(seed=0)
+        with pytest.raises(ValueError, match=r"actions must be integers in \{0, 1\} \(0 hold, 1 release\)"):
+            vec.step(np.array(actions))
+        np.testing.assert_array_equal(vec.observations, obs)
+        vec.step(np.array([True, False]))  # booleans are integers to the single env too
+    finally:
+        vec.close()
+
+
+def _worker_processes(before: set) -> list:
+    return sorted(set(mp.active_children()) - before, key=lambda p: p.pid)
+
+
+@pytest.mark.parametrize("when", ["idle", "while stepping"])
+def test_a_worker_that_dies_is_a_runtime_error_naming_its_block_and_the_env_closes(when):
+    """SIGKILL to block 1's worker, between steps or at a random moment of a stepping loop: the
+    next call (or the one under way) raises the RuntimeError naming block 1, the other worker ends,
+    and the env refuses further calls."""
+    before = set(mp.active_children())
+    vec = BatchedVectorEnv.make(ENV_ID, 3, num_workers=3)  # env 0 here, env 1 and env 2 in workers
+    workers = _worker_processes(before)
+    assert len(workers) == 2
+    vec.reset(seed=0)
+    if when == "idle":
+        workers[0].kill()
+        workers[0].join()
+    else:
+        threading.Timer(0.3, workers[0].kill).start()
+    with pytest.raises(RuntimeError, match=r"worker process of block 1 died \(exit code -9\)"):
+        for _ in range(100_000):  # ~2 minutes of steps at most; the kill comes within 0.3 s
+            vec.step(np.zeros(3, dtype=np.int64))
+    assert vec.closed and not any(p.is_alive() for p in workers)
+    with pytest.raises(ClosedEnvironmentError):
+        vec.step(np.zeros(3, dtype=np.int64))
+    vec.close()  # closing again is harmless
+
+
+@pytest.mark.parametrize("num_workers", [1, 2])
+def test_every_call_after_close_is_refused(num_workers):
+    vec = BatchedVectorEnv.make(ENV_ID, 2, num_workers=num_workers)
+    vec.reset(seed=0)
+    vec.close()
+    for call in (lambda: vec.step(np.zeros(2, dtype=np.int64)), lambda: vec.reset(seed=0),
+                 lambda: vec.get_attr("render_mode"), lambda: vec.set_attr("render_mode", None)):
+        with pytest.raises(ClosedEnvironmentError, match="after close"):
+            call()
+    vec.close()
 
 
 def _env_that_cannot_be_built():
@@ -118,6 +174,8 @@ def test_bad_arguments_are_rejected():
     for poll_s in (-0.001, 2.0, "1ms", True):
         with pytest.raises(ValueError, match="poll_s"):
             BatchedVectorEnv.make(ENV_ID, 2, num_workers=1, poll_s=poll_s)
+    with pytest.raises(ValueError, match="window must be an integer in"):  # an env kwarg, checked by the env
+        BatchedVectorEnv.make(ENV_ID, 2, num_workers=2, observation="forces", window=10**6)
 
 
 def test_a_worker_polls_for_its_next_message_then_blocks_for_it():
