@@ -33,6 +33,11 @@ FORCE_SCALE_N = 5.0
 COUNT_SCALE = 1000.0
 FEATURES_DIM = 31
 DEFAULT_WINDOW = 5  # paper Sec. II-C-1: Δt = 0.05 s, at 100 Hz
+# Our choice: 10 s at 100 Hz, the longest event a scenario may hold (scenarios.EVENT_DURATION_RANGE_S),
+# so a window can see any event whole; a longer one adds only older history and costs time in every
+# step (measured on this 2-core VM: 10**6 samples 73 ms a step in ``forces`` mode and 131 ms in
+# ``features``, against 0.4-0.9 ms at this maximum, as at the default window).
+MAX_WINDOW = 1000
 
 # the fields of the ``features`` vector (FEATURES_DIM = 31), each finger's 3 components in a row
 F_E = slice(0, 9)  # ᴱf_j: latest force per finger, BioTac frame E
@@ -100,8 +105,8 @@ class ObservationBuilder:
 
     def __init__(self, mode: str, window: int):
         observation_shape(mode, window)
-        if not isinstance(window, (int, np.integer)) or window < 2:
-            raise ValueError(f"window must be an integer >= 2 samples, got {window!r}")
+        if not isinstance(window, (int, np.integer)) or not 2 <= window <= MAX_WINDOW:
+            raise ValueError(f"window must be an integer in [2, {MAX_WINDOW}] samples, got {window!r}")
         self.mode, self.window = mode, int(window)
         self.forces_window = np.zeros((self.window, 18))  # per sample: ᴮf (9), ᴱf (9)
         self.raw_window = np.zeros((self.window, 3, 20))

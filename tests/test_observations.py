@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from handover_gym.observations import (DEFAULT_WINDOW, DEVIATION_E, F_B, F_E, FEATURES_DIM, FORCE_SCALE_N, LOAD, LOAD_CHANGE,
-                                       ObservationBuilder)
+                                       MAX_WINDOW, ObservationBuilder)
 
 
 @pytest.mark.parametrize("window", [DEFAULT_WINDOW, 6])
@@ -63,3 +63,19 @@ def test_forces_window_is_oldest_first():
 def test_bad_mode_or_window_is_rejected(mode, window):
     with pytest.raises(ValueError, match="observation|window"):
         ObservationBuilder(mode, window)
+
+
+@pytest.mark.parametrize("window", [MAX_WINDOW + 1, 10**6])
+def test_a_window_beyond_the_maximum_is_rejected_by_the_env(window):
+    from handover_gym.env import ShadowHandoverEnv
+
+    with pytest.raises(ValueError, match=rf"window must be an integer in \[2, {MAX_WINDOW}\]"):
+        ShadowHandoverEnv(observation="forces", window=window)
+
+
+def test_the_maximum_window_is_the_longest_event_and_is_accepted():
+    from handover_gym.scenarios import EVENT_DURATION_RANGE_S
+    from handover_gym.session import CONTROL_PERIOD_S
+
+    assert MAX_WINDOW == round(EVENT_DURATION_RANGE_S[1] / CONTROL_PERIOD_S)  # the reason it has (its comment)
+    assert ObservationBuilder("forces", MAX_WINDOW).forces_window.shape == (MAX_WINDOW, 18)
