@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 
 from handover_gym.hand import HAND_CONTYPE, OBJECT_CONTYPE
+from handover_gym.validation import check_number
 
 PAPER_SHAPES = ("cube", "cylinder", "prism")
 HOLDOUT_SHAPES = ("sphere", "bar")
@@ -65,8 +66,6 @@ class ObjectSpec:
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
             raise ValueError(f"object.shape must be one of {SHAPES}, got {self.shape!r}")
-        from handover_gym.scenarios import check_number  # scenarios imports this module's ObjectSpec
-
         for key, value, (lo, hi) in (
             ("size", self.size, SIZE_RANGE_M),
             ("mass", self.mass, MASS_RANGE_KG),

@@ -47,6 +47,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from handover_gym.validation import check_number
+
 if TYPE_CHECKING:
     from handover_gym.objects import ObjectSpec
 
@@ -119,20 +121,6 @@ def check_keys(where: str, data, allowed: tuple[str, ...], required: tuple[str, 
     missing = [k for k in required if k not in data]
     if missing:
         raise ValueError(f"{where}: missing key(s) {missing}")
-
-
-def check_number(key: str, value, lo: float, hi: float) -> float:
-    """``value`` as a float if it is a real number (not a bool) in [lo, hi]; else ``ValueError``
-    (also for an integer too large for a float, such as JSON's ``10**400``)."""
-    in_range = False
-    if not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating)):
-        try:
-            in_range = lo <= float(value) <= hi
-        except OverflowError:
-            in_range = False
-    if not in_range:
-        raise ValueError(f"{key} must be a number in [{lo}, {hi}], got {value!r}")
-    return float(value)
 
 
 def event_magnitude_range(event_type: str) -> tuple[float, float]:
