@@ -39,7 +39,7 @@ from eval.harness import EPISODES_FILE, evaluate, summarize
 from handover_gym.scenarios import Scenario
 from handover_gym.suites import SUITES, load_suite
 from train.agents import AGENTS, shipped_path
-from train.selection import SUCCESS_STATUSES
+from train.episodes import SUCCESS_STATUSES
 
 COMPARE_SUITES = ("test", "holdout-objects", "noise-stress", "receivers", "unintended-grasps", "paper")
 REFERENCE = "gmm-bayes"

@@ -17,7 +17,7 @@ training distribution, with the answer given, it shows how well the observation 
   ``confirm`` consecutive samples (``confirm`` = 1: at the first crossing; more trades latency,
   10 ms a sample, for fewer releases on a transient).  The pair is chosen among ``THRESHOLDS`` x
   ``CONFIRMS`` by success rate on the first ``validation_episodes`` of the validation suite
-  (``train.selection``, which refuses any other suite), ties going to fewer false releases.
+  (``train.episodes``, which refuses any other suite), ties going to fewer false releases.
 * **Selection by replay** (``select_rule``): until it releases, the policy holds, so each
   validation episode's observations up to any release are those of its never-release rollout (the
   env is deterministic per seed).  One such rollout per episode gives the probability at every
@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
-from train.selection import SELECTION_SEED, play, summarize, validation_scenarios
+from train.episodes import SELECTION_SEED, play, summarize, validation_scenarios
 
 FRAMES = 4  # as the PPO and DQN configs' frame_stack: the same information
 HIDDEN = 64

@@ -1,13 +1,7 @@
 """Model selection on the ``validation`` suite only.
 
-Training and selection may look at one suite: ``validation`` (``handover_gym.suites``: "the only
-suite tuning may look at").  ``validation_scenarios`` is the one door to it and refuses every other
-name, so ``test``, ``holdout-objects``, ``noise-stress``, ``receivers``, ``unintended-grasps`` and
-``paper`` can never leak into a checkpoint choice.
-
-An episode counts as a **success** when it ends well: ``handover`` (released during the pull) or
-``held`` (no pull, never released).  Episode ``i`` of the slice is played with seed
-``SELECTION_SEED + i``, as the harness does, so every evaluation of a run faces the same episodes.
+The episodes (the one door to the ``validation`` suite, the seeds, what counts as a success) are
+``train.episodes``'s.
 
 ``evaluate_on_validation`` plays them one after another in this process; ``ValidationPool`` plays
 them on worker processes that live as long as the training run (each with its env, so the grasp
@@ -21,48 +15,16 @@ from __future__ import annotations
 import io
 import json
 import multiprocessing as mp
-from collections import Counter
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
-from handover_gym.scenarios import Scenario
-from handover_gym.suites import load_suite
 from handover_gym.vector import START_METHOD
+from train.episodes import SELECTION_SEED, SELECTION_SUITE, play, summarize, validation_scenarios
 
-SELECTION_SUITE = "validation"
-SUCCESS_STATUSES = ("handover", "held")
-SELECTION_SEED = 0  # the harness's default seed: episode i is played with seed i
 EPISODES_PER_TASK = 4  # a pool task: a few episodes, so that long and short episodes balance out
-
-
-def validation_scenarios(suite: str = SELECTION_SUITE, episodes: int | None = None) -> list[Scenario]:
-    """The first ``episodes`` scenarios of the validation suite (all when None); any other suite
-    name raises ValueError."""
-    if suite != SELECTION_SUITE:
-        raise ValueError(f"suite: model selection may read only {SELECTION_SUITE!r}, got {suite!r}")
-    scenarios = load_suite(SELECTION_SUITE)
-    if episodes is not None:
-        if not 1 <= episodes <= len(scenarios):
-            raise ValueError(f"episodes must be in [1, {len(scenarios)}], got {episodes}")
-        scenarios = scenarios[:episodes]
-    return scenarios
-
-
-def play(env: ShadowHandoverEnv, reset: Callable[[], None], act: Callable[[np.ndarray], int],
-         scenario: Scenario, seed: int) -> str:
-    """One episode of ``scenario``; returns its status (``"truncated"`` if the physics failed)."""
-    observation, _ = env.reset(seed=seed, options={"scenario": scenario})
-    reset()
-    while True:
-        observation, _, terminated, truncated, info = env.step(act(observation))
-        if terminated:
-            return info["outcome"]["status"]
-        if truncated:
-            return "truncated"
 
 
 def validation_statuses(reset: Callable[[], None], act: Callable[[np.ndarray], int], episodes: int,
@@ -74,13 +36,6 @@ def validation_statuses(reset: Callable[[], None], act: Callable[[np.ndarray], i
     statuses = [play(env, reset, act, s, SELECTION_SEED + i) for i, s in enumerate(scenarios)]
     env.close()
     return statuses
-
-
-def summarize(statuses: Sequence[str]) -> dict:
-    """``{"success_rate", "handover_rate", "statuses": {status: count}, "episodes"}`` of one evaluation."""
-    counts, n = Counter(statuses), len(statuses)
-    return {"success_rate": sum(counts[s] for s in SUCCESS_STATUSES) / n,
-            "handover_rate": counts["handover"] / n, "statuses": dict(counts), "episodes": n}
 
 
 def evaluate_on_validation(reset: Callable[[], None], act: Callable[[np.ndarray], int], episodes: int,
