@@ -165,16 +165,13 @@ def run_env_bench(seed: int = 0) -> dict:
     reset_s = (time.perf_counter() - start) / 20
     env.prefill_grasp_bank()
     env.reset(seed=seed)
-    # the env has no public physics clock: the benchmark reads its per-object sessions' worlds
-    sessions = list(env._sessions.values())
 
-    def physics_s() -> float:
-        return sum(s.world.physics_time_s for s in sessions)
-
+    # the prefill built a world for every object the sampler draws, and the env keeps them all
+    # (OBJECTS_KEPT), so the env's physics clock loses no world within a round
     def round_s() -> tuple[float, float]:
-        physics_before, start = physics_s(), time.perf_counter()
+        physics_before, start = env.physics_time_s, time.perf_counter()
         hold_steps([env], ENV_STEPS)
-        return time.perf_counter() - start, physics_s() - physics_before
+        return time.perf_counter() - start, env.physics_time_s - physics_before
 
     elapsed, physics = min((round_s() for _ in range(ROUNDS)), key=lambda r: r[0])
     env.close()

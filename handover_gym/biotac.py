@@ -200,7 +200,7 @@ def _estimate_kernel(pdc_delta_counts, electrode_delta_counts, e_m_counts, pa_pe
         weight_sum[j] = wsum
 
 
-# The packed inputs of ``_sample_estimate_kernel`` (one array each, so that a sample passes a
+# The packed inputs of ``sample_estimate_kernel`` (one array each, so that a sample passes a
 # dozen arrays to compiled code rather than thirty: each argument costs about 0.1 us to pass).
 # ``BioTacArray._constants`` holds the skin and signal parameters in the order the kernel unpacks
 # them; ``BioTacArray._state`` (6, n, 20) per channel the rest level, the warm-up's thermal swing,
@@ -210,8 +210,8 @@ _BASE, _THERMAL_SWING, _RANDOM_WALK, _TARE, _STEP_STD = 0, 1, 2, 3, 4
 
 
 @numba.njit(cache=True)
-def _sample_estimate_kernel(pos_E, force_E, valid, constants, state, standard_normal, warmup_fraction, counts,
-                            estimate_E, centre_E, weight_sum):
+def sample_estimate_kernel(pos_E, force_E, valid, constants, state, standard_normal, warmup_fraction, counts,
+                           estimate_E, centre_E, weight_sum):
     """One sample of n sensors from their contacts to the paper's estimate, in one compiled call:
     the skin response (``_deformation_kernel``), the raw counts (``_counts_kernel``, into
     ``counts``), the tare (counts minus the rest levels) and Eq. 1-2 on it (``_estimate_kernel``,
@@ -538,7 +538,7 @@ class BioTacArray:
         return BioTacReading.of_frame(counts)
 
     def sample_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """The inputs of one sample of ``_sample_estimate_kernel`` after the contacts: the packed
+        """The inputs of one sample of ``sample_estimate_kernel`` after the contacts: the packed
         constants and state, the sample's noise (drawn now) and the warm-up's progress (the clock
         advanced by one sample).  For a caller that runs the sample in its own kernel (``sensing``)."""
         if self.rest_pdc_counts is None or self.rest_electrode_counts is None:

@@ -289,6 +289,13 @@ class ShadowHandoverEnv(gym.Env):
             self._bank.draw(session.world, session.servo, np.random.default_rng(0))
         return len(objects)
 
+    @property
+    def physics_time_s(self) -> float:
+        """Wall time (s) spent inside MuJoCo's ``mj_step`` by the worlds this env keeps (one per
+        object, the ``OBJECTS_KEPT`` used last; a dropped world's time goes with it): the
+        benchmark's physics clock."""
+        return sum((session.world.physics_time_s for session in self._sessions.values()), 0.0)
+
     # -- rendering ----------------------------------------------------------------------------
     def render(self):
         if self.render_mode is None:

@@ -26,8 +26,8 @@ from handover_gym.biotac import (
     BioTacArray,
     BioTacParams,
     BioTacReading,
-    _sample_estimate_kernel,
     project_onto_skin,
+    sample_estimate_kernel,
 )
 from handover_gym.world import CONTACTS_PER_SKIN, PAD_POINT_E, World
 
@@ -100,7 +100,7 @@ def _measure_kernel(sensordata, site_xmat, site_xpos, palm_rot_W, layout, consta
                     warmup_fraction, counts, object_on_tip_E, forces_B, points_W):
     """One BioTac sample of the three fingers in one compiled call (in place into the last four
     arguments): the contacts from ``MjData`` into the sensor frames (``_sensor_frames_kernel``),
-    the BioTac model and the paper's estimate in E (``biotac._sample_estimate_kernel``, with
+    the BioTac model and the paper's estimate in E (``biotac.sample_estimate_kernel``, with
     ``BioTacArray.sample_inputs()``), then the estimate into the palm frame
     (``_estimate_to_palm_kernel``).  ``layout`` (3, 5) holds per finger its per-contact sensor's
     address, its ``netforce`` force indices (3) and its BioTac site.
@@ -114,8 +114,8 @@ def _measure_kernel(sensordata, site_xmat, site_xpos, palm_rot_W, layout, consta
     _sensor_frames_kernel(sensordata, contacts_adr, netforce_force_idx, site_xmat, site_xpos, site_ids, points_E,
                           forces_E, valid)
     centre_E, weight_sum = np.empty((3, 3)), np.empty(3)
-    _sample_estimate_kernel(points_E, forces_E, valid, constants, state, standard_normal, warmup_fraction, counts,
-                            object_on_tip_E, centre_E, weight_sum)
+    sample_estimate_kernel(points_E, forces_E, valid, constants, state, standard_normal, warmup_fraction, counts,
+                           object_on_tip_E, centre_E, weight_sum)
     _estimate_to_palm_kernel(object_on_tip_E, centre_E, weight_sum, site_xmat, site_xpos, site_ids, palm_rot_W,
                              PAD_POINT_E, forces_B, points_W)
 

@@ -118,6 +118,30 @@ def test_bench_rounds_clock_the_physics_and_the_sensor_inside_the_loop(monkeypat
         assert 0.0 < physics_s < loop_s and 0.0 < sensor_s < loop_s - physics_s
 
 
+def test_the_envs_physics_clock_is_the_mj_step_time_of_its_worlds(monkeypatch):
+    """``ShadowHandoverEnv.physics_time_s`` (the env bench's physics clock): every ``mj_step`` of
+    the env's worlds, in reset and in step, counted once."""
+    import mujoco
+
+    from handover_gym import world
+    from handover_gym.env import ShadowHandoverEnv
+    from handover_gym.objects import ObjectSpec
+    from handover_gym.scenarios import Scenario
+
+    calls, real_mj_step = [], mujoco.mj_step
+    clock = iter(np.arange(0.0, 1e6, 0.5))  # perf_counter: 0.5 s between readings
+    monkeypatch.setattr(world.time, "perf_counter", lambda: next(clock))
+    monkeypatch.setattr(world.mujoco, "mj_step", lambda *args: calls.append(args) or real_mj_step(*args))
+    env = ShadowHandoverEnv()
+    assert env.physics_time_s == 0.0
+    for seed, shape in enumerate(("cube", "cylinder")):  # two objects: two worlds
+        env.reset(seed=seed, options={"scenario": Scenario(ObjectSpec(shape), (), duration=1.0)})
+        for _ in range(3):
+            env.step(0)
+    assert calls and env.physics_time_s == pytest.approx(0.5 * len(calls))
+    env.close()
+
+
 def test_cli_bench_writes_the_figures_it_prints(tmp_path, monkeypatch, capsys):
     """``handover bench`` writes the inner loop's, the env's, the GMM's, the scale and the training figures to bench.json and
     prints the same (the measurements themselves: the tests above)."""
