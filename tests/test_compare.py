@@ -28,6 +28,17 @@ def test_mcnemar_counts_only_discordant_pairs_and_is_exact():
     assert tests["drop"] == {"policy_only": 0, "reference_only": 0, "p": 1.0}
 
 
+def test_mcnemar_success_is_a_handover_or_a_held_and_each_failure_is_paired_too():
+    # (agent, gmm-bayes) per episode; success is handover or held (train.episodes.SUCCESS_STATUSES)
+    pairs = [("held", "false_release")] * 4 + [("drop", "held"), ("handover", "drop"), ("held", "held")]
+    records = [r for i, (mine, theirs) in enumerate(pairs)
+               for r in (_record("agent", i, mine), _record("gmm-bayes", i, theirs))]
+    tests = mcnemar_exact(records, "agent")
+    assert tests["success"] == {"policy_only": 5, "reference_only": 1, "p": pytest.approx(2 * 7 / 2 ** 6)}
+    assert tests["false_release"] == {"policy_only": 0, "reference_only": 4, "p": pytest.approx(2 / 2 ** 4)}
+    assert tests["drop"] == {"policy_only": 1, "reference_only": 1, "p": 1.0}
+
+
 def test_false_release_is_attributed_to_the_event_in_progress():
     scenario = next(s for s in load_suite("paper") if s.events)
     event = scenario.events[0]

@@ -102,7 +102,7 @@ def test_episode_statuses_and_records(first_run):
 
 
 def test_summary_rates_wilson_intervals_and_denominators(first_run):
-    out_dir, summary, _ = first_run
+    out_dir, summary, records = first_run
     assert json.loads((out_dir / "summary.json").read_text()) == summary
     never, release = summary["never"], summary["release@40"]
     assert never["episodes"] == release["episodes"] == 3
@@ -124,6 +124,12 @@ def test_summary_rates_wilson_intervals_and_denominators(first_run):
         assert rate["ci95"] == pytest.approx(list(ci), abs=1e-6), status
         assert rate["ci95"][0] <= rate["rate"] <= rate["ci95"][1]
     assert release["latency_median_s"] == pytest.approx(0.1) and release["latency_p95_s"] == pytest.approx(0.1)
+    # one handover makes every percentile its latency: 19 more, of 0.11 .. 0.29 s, tell p95 from the rest
+    handover = next(r for r in records if r["status"] == "handover")
+    more = [{**handover, "index": 10 + k, "latency_s": 0.1 + 0.01 * k} for k in range(1, 20)]
+    latencies = summarize(records + more, NAMES)["release@40"]
+    assert latencies["latency_median_s"] == pytest.approx(0.195)  # the mean of the 10th and 11th of 20
+    assert latencies["latency_p95_s"] == pytest.approx(0.2805)  # 0.95 x 19 = 18.05: 0.28 + 0.05 x 0.01
     assert never["latency_median_s"] is None and never["latency_p95_s"] is None
     assert 0.5 < never["peak_force_median_N"] < 10.0
     table = (out_dir / "summary.md").read_text()

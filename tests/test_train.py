@@ -198,10 +198,14 @@ def test_validation_pool_plays_the_statuses_this_process_plays_for_each_model_it
 
 
 def test_selection_scores_the_statuses_of_the_suite_episodes():
-    result = evaluate_on_validation(lambda: None, lambda o: 0, 3)
-    expected_held = sum(s.pull is None for s in load_suite("validation")[:3])
-    assert result["statuses"].get("held", 0) == expected_held
-    assert result["success_rate"] == pytest.approx(expected_held / 3)
+    """Never releasing: a ``held`` for each episode without a pull (the fifth; the first four pull),
+    a ``missed_handover`` for each pull, and ``held`` counts as a success."""
+    episodes = 5
+    pulls = [s.pull is not None for s in load_suite("validation")[:episodes]]
+    assert 0 < sum(pulls) < episodes  # both kinds of episode: neither count can pass as 0 == 0
+    result = evaluate_on_validation(lambda: None, lambda o: 0, episodes)
+    assert result["statuses"] == {"held": episodes - sum(pulls), "missed_handover": sum(pulls)}
+    assert result["success_rate"] == pytest.approx((episodes - sum(pulls)) / episodes)
 
 
 def test_smoke_trained_agent_plays_paper_episodes_through_the_harness(trained, tmp_path):
@@ -436,3 +440,29 @@ def test_a_run_that_fails_closes_its_vector_env(monkeypatch, tmp_path):
     with pytest.raises(RuntimeError, match="could not start"):
         train("ppo", 0, 16, tmp_path / "run")
     assert closed == [True]
+
+
+def test_best_rule_takes_the_highest_success_then_fewer_false_releases_then_the_first_in_the_grid():
+    from train.classifier import best_rule
+
+    scores = {(0.5, 1): {"success_rate": 0.8, "false_release_rate": 0.10},
+              (0.9, 1): {"success_rate": 0.8, "false_release_rate": 0.05},
+              (0.99, 1): {"success_rate": 0.7, "false_release_rate": 0.00},  # fewest false releases, less success
+              (0.999, 1): {"success_rate": 0.8, "false_release_rate": 0.05}}  # a full tie with (0.9, 1)
+    assert best_rule(scores) == (0.9, 1)
+    assert best_rule({rule: scores[rule] for rule in [(0.999, 1), (0.9, 1)]}) == (0.999, 1)  # grid order
+
+
+def test_classifier_reset_forgets_the_last_episodes_frames_and_count():
+    """After ``reset`` the policy acts on a new episode exactly as a fresh one does: its frame stack
+    is empty again (zeros before the episode's start) and no sample is counted above the threshold."""
+    first, second = episode_observations(40, seed=3), episode_observations(10, seed=4)
+    used, fresh = make_agent("classifier"), make_agent("classifier")
+    used.threshold = fresh.threshold = 0.0  # every sample above it: the count runs through the episode
+    used.confirm = fresh.confirm = 20
+    used.reset()
+    [used.act(o) for o in first]
+    used.reset(), fresh.reset()
+    assert [used.probability(o) for o in second] == [fresh.probability(o) for o in second]
+    used.reset(), fresh.reset()
+    assert [used.act(o) for o in second] == [fresh.act(o) for o in second] == [0] * len(second)
