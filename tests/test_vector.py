@@ -97,16 +97,16 @@ def test_a_failing_block_raises_in_the_main_process():
         vec.close()
 
 
-@pytest.mark.parametrize("actions", [[0.7, 0], [1.0, 0], [0, 7], [-1, 0]])
-def test_actions_the_single_env_refuses_are_refused_before_any_env_steps(actions):
+def test_actions_the_single_env_refuses_are_refused_before_any_env_steps():
     """A float is refused, not truncated (0.7 -> 0), and so is an integer out of {0, 1}, in this
     process, naming the allowed values; no env has stepped (the observations are unchanged)."""
     vec = BatchedVectorEnv.make(ENV_ID, 2, num_workers=2)
     try:
         obs, _ = vec.reset(seed=0)
-        with pytest.raises(ValueError, match=r"actions must be integers in \{0, 1\} \(0 hold, 1 release\)"):
-            vec.step(np.array(actions))
-        np.testing.assert_array_equal(vec.observations, obs)
+        for actions in ([0.7, 0], [1.0, 0], [0, 7], [-1, 0]):
+            with pytest.raises(ValueError, match=r"actions must be integers in \{0, 1\} \(0 hold, 1 release\)"):
+                vec.step(np.array(actions))
+            np.testing.assert_array_equal(vec.observations, obs)
         vec.step(np.array([True, False]))  # booleans are integers to the single env too
     finally:
         vec.close()
