@@ -28,6 +28,9 @@ import numba
 import numpy as np
 
 N_ELECTRODES = 19
+# BioTacParams.shear_model: "patch_shift" is ShadowHandover-v1's electrode response to shear, "skin_stretch"
+# adds the skin's stretch behind a sheared contact (see BioTacParams).
+SHEAR_MODELS = ("patch_shift", "skin_stretch")
 ADC_MAX_COUNTS = 4095.0  # 12-bit ADC: counts 0..4095
 
 # The skin as a capsule around the E-frame x axis.  The electrode table puts the electrodes on a core of
@@ -105,20 +108,28 @@ def _skin_surface_kernel(points_E, skin_radius_m, skin_x_min_m, skin_x_max_m, su
 @numba.njit(cache=True)
 def _deformation_kernel(pos_E, force_E, valid, skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m,
                         shear_shift_half_force_N, electrode_pos_E, decay_length_m, drop_max_counts,
-                        drop_force_scale_N, normal_load_N, electrode_drop_counts):
+                        drop_force_scale_N, stretch_load_per_N, stretch_length_m, normal_load_N,
+                        electrode_drop_counts):
     """Skin response of n sensors to their contacts (in place into the last two arguments).
 
     Each valid contact (point ``pos_E`` (n, C, 3) m and force of the object on the skin
     ``force_E`` (n, C, 3) N) is projected onto the capsule skin (``project_onto_skin``); its force splits into the
-    normal load (against the outward normal, >= 0) and the shear, which shifts the deformation patch
+    normal load (against the outward normal, >= 0) and the shear f_t, which shifts the deformation patch
     along itself by ``shift_max |f_t| / (|f_t| + f_half)``.  Every electrode sees a local load, the
     sum over contacts of the normal load times a Gaussian (length ``decay_length_m``) of its distance
-    to the shifted patch; its drop saturates: ``drop_max (1 - exp(-load / f0))``.
+    to the shifted patch.  With ``stretch_load_per_N`` k > 0 (the "skin_stretch" shear model) the
+    shear also stretches the skin behind the patch and slackens it ahead: electrode i at d_i from the
+    patch gets ``-k (f_t . d_i / l) exp(-|d_i|^2 / 2 l^2)`` more (l = ``stretch_length_m``), positive
+    on the trailing side, negative on the leading side.  A local load L >= 0 drops the electrode by
+    ``drop_max (1 - exp(-L / f0))``; a negative one (slack skin, more fluid) raises it by
+    ``drop_max (1 - exp(L / f0))``.
     ``normal_load_N`` (n,) receives the total normal load, ``electrode_drop_counts`` (n, 19) the drops.
     """
     n, n_contacts = valid.shape
     n_electrodes = electrode_pos_E.shape[0]
     inv_two_length_sq = 0.5 / (decay_length_m * decay_length_m)
+    inv_stretch_length = 1.0 / stretch_length_m
+    inv_two_stretch_length_sq = 0.5 * inv_stretch_length * inv_stretch_length
     for j in range(n):
         total = 0.0
         for e in range(n_electrodes):
@@ -140,9 +151,17 @@ def _deformation_kernel(pos_E, force_E, valid, skin_radius_m, skin_x_min_m, skin
                 dy = qy - electrode_pos_E[e, 1]
                 dz = qz - electrode_pos_E[e, 2]
                 electrode_drop_counts[j, e] += load * math.exp(-(dx * dx + dy * dy + dz * dz) * inv_two_length_sq)
+                if stretch_load_per_N != 0.0:
+                    electrode_drop_counts[j, e] += (
+                        stretch_load_per_N * (tx * dx + ty * dy + tz * dz) * inv_stretch_length
+                        * math.exp(-(dx * dx + dy * dy + dz * dz) * inv_two_stretch_length_sq))
         normal_load_N[j] = total
         for e in range(n_electrodes):
-            electrode_drop_counts[j, e] = -drop_max_counts * math.expm1(-electrode_drop_counts[j, e] / drop_force_scale_N)
+            local_load = electrode_drop_counts[j, e]
+            if local_load >= 0.0:
+                electrode_drop_counts[j, e] = -drop_max_counts * math.expm1(-local_load / drop_force_scale_N)
+            else:
+                electrode_drop_counts[j, e] = drop_max_counts * math.expm1(local_load / drop_force_scale_N)
 
 
 @numba.njit(cache=True)
@@ -219,14 +238,15 @@ def _sample_estimate_kernel(pos_E, force_E, valid, constants, state, standard_no
     ``BioTacArray.sample``, ``tared`` and ``estimate_force_E`` one after the other;
     ``constants`` and ``state`` are ``BioTacArray``'s packed arrays."""
     (skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m, shear_shift_half_force_N, decay_length_m,
-     drop_max_counts, drop_force_scale_N, pdc_counts_per_N, e_m_counts, pa_per_count) = (
+     drop_max_counts, drop_force_scale_N, pdc_counts_per_N, e_m_counts, pa_per_count, stretch_load_per_N,
+     stretch_length_m) = (
         constants[0], constants[1], constants[2], constants[3], constants[4], constants[5], constants[6],
-        constants[7], constants[8], constants[9], constants[10])
+        constants[7], constants[8], constants[9], constants[10], constants[11], constants[12])
     n, n_channels = counts.shape
     normal_load_N, electrode_drop_counts = np.empty(n), np.empty((n, n_channels - 1))
     _deformation_kernel(pos_E, force_E, valid, skin_radius_m, skin_x_min_m, skin_x_max_m, shear_shift_max_m,
                         shear_shift_half_force_N, ELECTRODE_POS_E, decay_length_m, drop_max_counts,
-                        drop_force_scale_N, normal_load_N, electrode_drop_counts)
+                        drop_force_scale_N, stretch_load_per_N, stretch_length_m, normal_load_N, electrode_drop_counts)
     _counts_kernel(state[_BASE], warmup_fraction, state[_THERMAL_SWING], state[_RANDOM_WALK], standard_normal,
                    state[_STEP_STD:_STEP_STD + 2, :1], pdc_counts_per_N, normal_load_N, electrode_drop_counts, counts)
     tare = state[_TARE]
@@ -303,8 +323,9 @@ class BioTacParams:
     # --- electrodes (impedance) ---
     electrode_rest_min_counts: float = 2270.0  # [S] electrode rest readings mostly 2270-3280 counts; each
     electrode_rest_max_counts: float = 3280.0  # reset draws every electrode's rest uniformly in this range
-    # chosen: 3 counts. Real noise is "a few counts" (3.2 mV resolution [ST] is ~1 count); the 11-19 count
-    # figure [R] is a learned simulator's error against real data, not sensor noise.
+    # chosen: 3 counts (2.4 mV). The 12-bit ADC over 0-3.3 V [ST] is 3.3 V / 4095 = 0.81 mV per count, so
+    # the 3.2 mV resolution [ST] is ~4 counts: a 3-count sigma is within it. The 11-19 count figure [R] is a
+    # learned simulator's error against real data, not sensor noise.
     electrode_noise_std_counts: float = 3.0
     # chosen: 700 counts. Saturating drop of an electrode under firm skin contact: must pass the paper's
     # e_m = -400 [P] so lambda reaches 1 (a 2 N press drops the nearest electrode by ~545 counts), and keeps
@@ -322,6 +343,31 @@ class BioTacParams:
     # chosen: 0.5 N. Tangential force at which the patch shift is half of shear_shift_max_m
     # (shift = max * |f_t| / (|f_t| + this)); well within friction-limited shear at grasp forces of 1-3 N.
     shear_shift_half_force_N: float = 0.5
+    # How the electrodes respond to shear (one of SHEAR_MODELS). The real skin: tangential forces slide it,
+    # "causing a distributed pattern of impedance changes in electrodes along the sides of the finger"
+    # [SynTouch, "Force Sensing"], and the electrode changes weighted by the electrode normals, signed,
+    # estimate the tri-axial force, shear included, with a scale factor per axis [L13: Lin et al., ICRA
+    # 2013, analytic; the same form is SynTouch's force-curve code]: sum_i de_i n_i has a tangential part
+    # along the shear. Measured with tests/test_biotac.py's ``signed_shear_ratio`` (that part per N of
+    # shear over its normal part per N of normal load, 2 N press, noiseless):
+    # "patch_shift" (ShadowHandover-v1): shear only drags the deformation patch (the two constants above);
+    #   the ratio is -0.1 to -1.1 (the signed sum moves AGAINST the shear), and the Eq. 1-2 estimate's
+    #   tangential part moves against it too (-0.08 to -0.79 N per N at the pad centre).
+    # "skin_stretch": the patch shift plus the sliding skin's stretch: tight over the core behind the patch
+    #   (trailing electrodes drop, as under a press), slack ahead of it (leading electrodes rise); see
+    #   ``_deformation_kernel`` and the two constants below. The ratio is +0.1 to +0.8.
+    shear_model: str = "patch_shift"
+    # chosen: 0.7 N of local load per N of shear (used by "skin_stretch" only). No source gives the
+    # electrodes' change per newton of shear; [L13]'s per-axis scale factors are fitted per sensor. Chosen
+    # so that the signed normal-weighted sum responds to shear with the right sign in every direction but
+    # less than to normal load (ratio 0.1-0.8 over the pad, <= 1: the electrodes sense shear only through
+    # the skin's stretch); then the Eq. 1-2 estimate sees 0.07-0.38 of a shear at the pad centre (most
+    # across the finger, least along it: only the tip electrodes' normals point along the finger).
+    skin_stretch_load_per_N: float = 0.7
+    # chosen: 5 mm. Length over which the stretch spreads from the patch: the skin membrane carries
+    # tension from the pad towards the sides of the finger (electrodes 1-6, 11-16 are 7-10 mm from the pad
+    # centre), farther than the fluid spreads a press (electrode_drop_decay_length_m, 3 mm).
+    skin_stretch_length_m: float = 0.005
 
     # --- drift ---
     # [S] the sensor self-heats from about 26 to 35 C after power-up; each reset draws the starting
@@ -365,10 +411,20 @@ class BioTacParams:
             raise ValueError("noise_scale and drift_scale must be >= 0")
         if self.sample_rate_hz <= 0 or self.warmup_time_constant_s <= 0:
             raise ValueError("sample_rate_hz and warmup_time_constant_s must be > 0")
+        if self.shear_model not in SHEAR_MODELS:
+            raise ValueError(f"BioTacParams.shear_model must be one of {SHEAR_MODELS}, got {self.shear_model!r}")
+        if self.skin_stretch_length_m <= 0:
+            raise ValueError("BioTacParams.skin_stretch_length_m must be > 0")
         if self.e_m_counts >= 0:
             raise ValueError("e_m_counts must be negative (pressing lowers the electrode counts)")
         if self.pdc_pa_per_count is None:
             object.__setattr__(self, "pdc_pa_per_count", _calibrated_pdc_pa_per_count(self))
+
+
+    @property
+    def effective_skin_stretch_load_per_N(self) -> float:
+        """The skin-stretch gain the model applies: ``skin_stretch_load_per_N`` under "skin_stretch", 0 else."""
+        return self.skin_stretch_load_per_N if self.shear_model == "skin_stretch" else 0.0
 
 
 def _calibrated_pdc_pa_per_count(params: BioTacParams) -> float:
@@ -384,7 +440,8 @@ def _calibrated_pdc_pa_per_count(params: BioTacParams) -> float:
     _deformation_kernel(press_point_E, force_E, np.ones((1, 1), dtype=np.bool_), SKIN_RADIUS_M, *SKIN_AXIS_X_M,
                         params.shear_shift_max_m, params.shear_shift_half_force_N, ELECTRODE_POS_E,
                         params.electrode_drop_decay_length_m, params.electrode_drop_max_counts,
-                        params.electrode_drop_force_scale_N, normal_load_N, drop_counts)
+                        params.electrode_drop_force_scale_N, params.effective_skin_stretch_load_per_N,
+                        params.skin_stretch_length_m, normal_load_N, drop_counts)
     electrode_delta_counts = -drop_counts
     reference_area_m2 = float(contact_area_m2(contact_weights(electrode_delta_counts[0], params.e_m_counts)))
     reference_pdc_delta_counts = params.pdc_counts_per_N * params.calibration_force_N
@@ -459,7 +516,9 @@ class BioTacArray:
                                     params.shear_shift_max_m, params.shear_shift_half_force_N,
                                     params.electrode_drop_decay_length_m, params.electrode_drop_max_counts,
                                     params.electrode_drop_force_scale_N, params.pdc_counts_per_N,
-                                    params.e_m_counts, params.pdc_pa_per_count])  # the kernel's order
+                                    params.e_m_counts, params.pdc_pa_per_count,
+                                    params.effective_skin_stretch_load_per_N,
+                                    params.skin_stretch_length_m])  # the kernel's order
         self.reset(np.random.default_rng() if rng is None else rng)
 
     @property
@@ -528,7 +587,8 @@ class BioTacArray:
                             np.ascontiguousarray(contact_force_E, dtype=float), valid, self.skin_radius_m,
                             self.skin_axis_x_min_m, self.skin_axis_x_max_m, p.shear_shift_max_m,
                             p.shear_shift_half_force_N, ELECTRODE_POS_E, p.electrode_drop_decay_length_m,
-                            p.electrode_drop_max_counts, p.electrode_drop_force_scale_N, normal_load_N,
+                            p.electrode_drop_max_counts, p.electrode_drop_force_scale_N,
+                            p.effective_skin_stretch_load_per_N, p.skin_stretch_length_m, normal_load_N,
                             electrode_drop_counts)
 
         counts = np.empty((self.n_sensors, 1 + N_ELECTRODES))

@@ -438,3 +438,141 @@ def test_sample_rejects_wrong_shapes():
 def test_electrode_tables_are_read_only():
     with pytest.raises(ValueError):
         biotac.ELECTRODE_POS_E[0, 0] = 1.0
+
+
+# --- shear: the "skin_stretch" model (ShadowHandover-v2) against v1's "patch_shift" ----------------
+
+SKIN_STRETCH = BioTacParams(noise_scale=0.0, drift_scale=0.0, shear_model="skin_stretch")
+# where the pads touch the object in the sim's grasps (finger tip-side pad; thumb side), and the pad centre
+SHEAR_POINTS_E = (PAD_POINT_E, (0.0025, 0.004, -0.006), (-0.008, -0.0069, -0.003))
+
+
+def v1_frames():
+    """40 frames (40, 3, 20) of three sensors under random contacts (some off the skin, some pulling
+    away, some invalid), from fixed seeds, as integer counts."""
+    sensors = BioTacArray(3, BioTacParams(), np.random.default_rng(2026))
+    sensors.tare()
+    rng = np.random.default_rng(7)
+    frames = []
+    for _ in range(40):
+        pos_E = rng.uniform(-0.012, 0.006, size=(3, 4, 3))
+        pos_E[..., 1:] *= 0.8
+        force_E = rng.normal(0.0, 1.5, size=(3, 4, 3))
+        valid = rng.random((3, 4)) < 0.7
+        reading = sensors.sample(pos_E, force_E, valid)
+        frames.append(np.column_stack([reading.pdc_counts, reading.electrode_counts]))
+    return np.array(frames).astype(np.int16)
+
+
+def test_v1_readings_are_unchanged_bit_for_bit():
+    # digest of v1_frames() computed with the model as it was before the "skin_stretch" shear model
+    # (commit f2c8bfc): the default ("patch_shift", ShadowHandover-v1) must keep reading exactly that
+    import hashlib
+
+    frames = v1_frames()
+    assert int(frames.sum()) == 6537314
+    assert hashlib.sha256(frames.tobytes()).hexdigest() == (
+        "f15b8a6618cdb26cc41b12b2a04cae1967a7ce137d838004b92b8d8983b404ef")
+    assert BioTacParams().pdc_pa_per_count == 467.5006739363599
+
+
+def test_unknown_shear_model_is_rejected_naming_the_choices():
+    with pytest.raises(ValueError, match=r"shear_model must be one of \('patch_shift', 'skin_stretch'\)"):
+        BioTacParams(shear_model="stretch")
+    with pytest.raises(ValueError, match="skin_stretch_length_m"):
+        BioTacParams(shear_model="skin_stretch", skin_stretch_length_m=0.0)
+
+
+def sheared_electrodes(params, point_E, shear_E, normal_N=2.0):
+    """Tared electrode changes (19,) of a noiseless press of ``normal_N`` into the skin at ``point_E``
+    plus ``shear_E`` (N, tangential), and of the press alone; the skin point and its inward normal."""
+    sensors = tared_array(params)
+    surface_E, outward_E = sensors.skin_surface_E(np.asarray(point_E, dtype=float))
+    press_E = -normal_N * outward_E
+    _, pressed = sensors.tared(sensors.sample(*single_contact(1, surface_E, press_E)))
+    _, sheared = sensors.tared(sensors.sample(*single_contact(1, surface_E, press_E + np.asarray(shear_E))))
+    return sheared[0], pressed[0], surface_E, -outward_E
+
+
+def tangent_directions(inward_E):
+    """Four unit tangents at a skin point: along the finger (+-) and around it (+-)."""
+    around = np.cross(inward_E, (1.0, 0.0, 0.0))
+    around /= np.linalg.norm(around)
+    along = np.cross(around, inward_E)
+    return along, -along, around, -around
+
+
+def signed_shear_ratio(params, point_E, shear_dir_E, shear_N=0.5, normal_N=2.0):
+    """Lin et al. 2013's signed sum s = sum_i de_i n_i of the electrode changes: its change along the
+    shear per N of shear, over its change along the inward normal per N of extra normal load."""
+    sheared, pressed, _, inward_E = sheared_electrodes(params, point_E, shear_N * np.asarray(shear_dir_E), normal_N)
+    harder, _, _, _ = sheared_electrodes(params, point_E, np.zeros(3), normal_N + shear_N)
+    tangential_per_N = (sheared - pressed) @ ELECTRODE_NORMAL_E @ shear_dir_E / shear_N
+    normal_per_N = (harder - pressed) @ ELECTRODE_NORMAL_E @ inward_E / shear_N
+    return tangential_per_N / normal_per_N
+
+
+def test_skin_stretch_drops_trailing_and_raises_leading_side_electrodes():
+    # a sideways (+y) shear on the pad: the skin is pulled tight over the -y side and slack on the +y side
+    sheared, pressed, _, _ = sheared_electrodes(SKIN_STRETCH, PAD_POINT_E, (0.0, 1.0, 0.0))
+    change = sheared - pressed
+    trailing = [electrode_index(k) for k in (2, 3, 4, 5)]
+    leading = [electrode_index(k) for k in (12, 13, 14, 15)]
+    assert np.all(change[trailing] < -20.0), change[trailing]
+    assert np.all(change[leading] > 5.0) and change[leading].sum() > 100.0, change[leading]
+    # the v1 model has no such pattern: its patch shift lowers the leading side
+    v1_sheared, v1_pressed, _, _ = sheared_electrodes(NOISELESS, PAD_POINT_E, (0.0, 1.0, 0.0))
+    assert np.all((v1_sheared - v1_pressed)[leading] < 0.0)
+
+
+@pytest.mark.parametrize("point_E", SHEAR_POINTS_E)
+def test_electrodes_sense_shear_with_its_sign_and_less_than_normal_load(point_E):
+    _, _, _, inward_E = sheared_electrodes(SKIN_STRETCH, point_E, np.zeros(3))
+    ratios = [signed_shear_ratio(SKIN_STRETCH, point_E, d) for d in tangent_directions(inward_E)]
+    # right sign in every direction [L13] (measured 0.09-0.83), never more than to normal load
+    assert all(0.05 < r < 1.0 for r in ratios), ratios
+    v1_ratios = [signed_shear_ratio(NOISELESS, point_E, d) for d in tangent_directions(inward_E)]
+    assert all(r < 0.0 for r in v1_ratios), v1_ratios  # v1: against the shear (measured -0.01 to -1.12)
+
+
+def eq12_tangential_gain(params, point_E, shear_dir_E, shear_N=0.5, normal_N=2.0):
+    """The Eq. 1-2 estimate's change along the shear per N of shear (noiseless, on a press)."""
+    sheared, pressed, _, _ = sheared_electrodes(params, point_E, shear_N * np.asarray(shear_dir_E), normal_N)
+    sensors = tared_array(params)
+    surface_E, outward_E = sensors.skin_surface_E(np.asarray(point_E, dtype=float))
+    estimates = []
+    for shear in (np.zeros(3), shear_N * np.asarray(shear_dir_E)):
+        pdc, electrodes = sensors.tared(sensors.sample(*single_contact(1, surface_E, -normal_N * outward_E + shear)))
+        estimates.append(estimate_force_E(pdc, electrodes, params)[0])
+    return (estimates[1] - estimates[0]) @ shear_dir_E / shear_N
+
+
+def test_eq12_estimate_sees_part_of_a_shear_in_its_direction():
+    gains = [eq12_tangential_gain(SKIN_STRETCH, PAD_POINT_E, d) for d in tangent_directions(np.array([0, 0, 1.0]))]
+    along_plus, along_minus, around_plus, around_minus = gains
+    # measured: 0.07 / 0.23 along the finger, 0.38 across it. The estimate assumes a normal force
+    # (paper Sec. II-B): it must see the shear's direction, but only part of it.
+    assert all(0.03 < g < 0.6 for g in gains), gains
+    assert around_plus == pytest.approx(around_minus, abs=0.02)  # the pad is symmetric across the finger
+    assert around_plus > max(along_plus, along_minus)  # the side electrodes carry most of it
+    v1_gains = [eq12_tangential_gain(NOISELESS, PAD_POINT_E, d) for d in tangent_directions(np.array([0, 0, 1.0]))]
+    assert all(g < 0.0 for g in v1_gains), v1_gains  # measured -0.08 to -0.79
+
+
+def test_skin_stretch_direction_error_is_still_an_analytic_estimators():
+    # 1 N of shear on a 2 N press (a 27 deg tilt): the estimate tilts towards it but misses most
+    # of it: worse than the learned state of the art, 3.5 deg median [S19]
+    true_force_E = np.array([0.0, 1.0, 2.0])
+    errors_deg = [angle_deg(f, true_force_E) for f in estimates_E(tared_array(SKIN_STRETCH), PAD_POINT_E,
+                                                                  true_force_E, 1)[:, 0]]
+    v1_errors_deg = [angle_deg(f, true_force_E) for f in estimates_E(tared_array(NOISELESS), PAD_POINT_E,
+                                                                     true_force_E, 1)[:, 0]]
+    assert 5.0 < errors_deg[0] < 20.0 < 26.0 < v1_errors_deg[0], (errors_deg, v1_errors_deg)
+
+
+def test_slack_skin_raises_electrodes_by_at_most_the_saturation():
+    # a hard shear on a light press: the leading electrodes rise, saturating like a press
+    params = BioTacParams(noise_scale=0.0, drift_scale=0.0, shear_model="skin_stretch")
+    sheared, _, _, _ = sheared_electrodes(params, PAD_POINT_E, (0.0, 20.0, 0.0), normal_N=0.5)
+    rise = sheared.max()  # above the rest level
+    assert 0.9 * params.electrode_drop_max_counts < rise <= params.electrode_drop_max_counts + 1.0

@@ -99,11 +99,14 @@ def test_sensor_report_errors_are_neither_zero_nor_useless(tmp_path):
         assert abs(stats["magnitude_error_median_rel"]) < 0.5, finger
 
 
-def test_measure_is_the_model_the_tare_and_the_estimate_in_turn_bit_for_bit(cube_world):
+@pytest.mark.parametrize("shear_model", ["patch_shift", "skin_stretch"])
+def test_measure_is_the_model_the_tare_and_the_estimate_in_turn_bit_for_bit(cube_world, shear_model):
     """``measure``'s one compiled call equals ``contacts_E``, ``sample``, ``tared`` and
-    ``estimate_force_E`` one after the other (the same generator), untouched and in a grasp."""
+    ``estimate_force_E`` one after the other (the same generator), untouched and in a grasp, under
+    either shear model (the compiled call reads the skin-stretch constants from the packed array)."""
     cube_world.reset_data()  # the fingers touch nothing
-    fused, stepwise = BioTacForceSource(), BioTacForceSource()
+    params = BioTacParams(shear_model=shear_model)
+    fused, stepwise = BioTacForceSource(params), BioTacForceSource(params)
     for source in (fused, stepwise):
         source.reset(cube_world, np.random.default_rng(4))
     for k in range(4):
