@@ -8,7 +8,8 @@ import pytest
 from handover_gym.biotac import BioTacParams, estimate_force_E
 from handover_gym.grasp import close_grasp
 from handover_gym.sensing import BioTacForceSource, make_force_source
-from eval.sensor_report import write_sensor_report
+from eval.sensor_report import (EpisodeTrace, errors_by_tangential_fraction, pull_load_change, tangential_fraction,
+                                write_sensor_report)
 from handover_gym.session import GraspSession
 
 
@@ -97,6 +98,66 @@ def test_sensor_report_errors_are_neither_zero_nor_useless(tmp_path):
         assert 1.0 < stats["direction_error_median_deg"] < 45.0, finger
         assert stats["direction_error_p90_deg"] > stats["direction_error_median_deg"]
         assert abs(stats["magnitude_error_median_rel"]) < 0.5, finger
+    assert (tmp_path / "sensor_shear_response.png").stat().st_size > 10_000
+    shear = report["shear"]["models"]
+    assert report["all_fingers"] == shear[report["shear_model"]]["all_fingers"] and report["shear_model"] == "patch_shift"
+    for model, summary in shear.items():
+        rows = summary["by_tangential_fraction"]
+        assert all(row["samples_in_contact"] > 500 for row in rows), (model, rows)
+        assert sum(row["samples_in_contact"] for row in rows) <= summary["all_fingers"]["samples_in_contact"]
+        # the Eq. 1-2 estimate assumes a normal force: its direction error grows with the shear
+        # (measured, median: patch_shift 23 -> 54 deg, skin_stretch 21 -> 42 deg from the first bin to the last)
+        assert rows[-1]["direction_error_median_deg"] > rows[0]["direction_error_median_deg"] + 10.0, (model, rows)
+    v1_rows, v2_rows = (shear[m]["by_tangential_fraction"] for m in ("patch_shift", "skin_stretch"))
+    # the skin's stretch makes a tangential load visible (measured 54 -> 42 deg in the last bin) ...
+    assert v2_rows[-1]["direction_error_median_deg"] < v1_rows[-1]["direction_error_median_deg"] - 5.0
+    # ... and more of a pull's load change (norm ratio, measured 0.12-0.38 -> 0.32-0.43)
+    assert shear["skin_stretch"]["pull_share_norm_ratio_range"][0] > shear["patch_shift"]["pull_share_norm_ratio_range"][0] + 0.1
+
+
+def test_errors_are_binned_by_tangential_fraction_including_its_top():
+    true_B = np.tile([0.0, 0.0, 1.0], (6, 1))
+    tilt_rad = np.radians([0.0, 10.0, 20.0, 30.0, 40.0, 50.0])  # estimate tilted by these, half as long
+    estimated_B = 0.5 * np.column_stack([np.sin(tilt_rad), np.zeros(6), np.cos(tilt_rad)])
+    fraction = np.array([0.0, 0.05, 0.1, 0.35, 0.5, 1.0])
+    rows = errors_by_tangential_fraction(estimated_B, true_B, fraction)
+    assert [row["tangential_fraction"] for row in rows] == [[0.0, 0.1], [0.1, 0.2], [0.2, 0.3], [0.3, 0.5], [0.5, 1.0]]
+    assert [row["samples_in_contact"] for row in rows] == [2, 1, 0, 1, 2]
+    assert rows[0]["direction_error_median_deg"] == pytest.approx(5.0)
+    assert rows[4]["direction_error_median_deg"] == pytest.approx(45.0)
+    assert rows[2]["direction_error_median_deg"] is None
+    assert rows[3]["magnitude_error_median_rel"] == pytest.approx(-0.5)
+
+
+def test_pull_load_change_share():
+    time_s = np.arange(0.0, 2.5, 0.01)
+    true_B = np.zeros((time_s.size, 3, 3))
+    true_B[:, :, 2] = 1.0  # each finger's load
+    true_B[time_s >= 1.0, 0, 0] = 2.0  # the pull adds 2 N along x, through the thumb
+    estimated_B = np.zeros_like(true_B)
+    estimated_B[time_s >= 1.0, 1, :2] = (0.5, 0.5)  # the estimate shows half of it, and 0.5 N across
+    trace = EpisodeTrace(time_s, estimated_B, true_B, np.zeros((time_s.size, 3)))
+    change = pull_load_change(trace)
+    assert change["true_change_N"] == pytest.approx(2.0)
+    assert change["share_projected"] == pytest.approx(0.25)
+    assert change["share_norm_ratio"] == pytest.approx(np.sqrt(0.5) / 2.0)
+
+
+def test_tangential_fraction_of_the_true_contact_forces(cube_world):
+    cube_world.reset_data()  # the fingers touch nothing
+    source = BioTacForceSource()
+    source.reset(cube_world, np.random.default_rng(0))
+    assert np.all(np.isnan(tangential_fraction(source, cube_world)))  # nothing touches
+    close_grasp(cube_world, np.random.default_rng(0))
+    fraction = tangential_fraction(source, cube_world)
+    points_E, forces_E, valid = source.contacts_E(cube_world)
+    for j in range(3):
+        _, outward_E = source.sensors.skin_surface_E(points_E[j][valid[j]])
+        force_E = forces_E[j][valid[j]]
+        normal_E = (force_E * outward_E).sum(axis=1, keepdims=True) * outward_E
+        total_E = force_E.sum(axis=0)
+        assert fraction[j] == pytest.approx(np.linalg.norm((force_E - normal_E).sum(axis=0)) / np.linalg.norm(total_E))
+        assert 0.0 <= fraction[j] < 1.0
 
 
 @pytest.mark.parametrize("shear_model", ["patch_shift", "skin_stretch"])
