@@ -8,7 +8,9 @@ Two halves:
 
 * ``BioTacArray`` turns contacts (points and forces in each sensor's E frame) into raw
   readings: PDC (fluid pressure) and 19 electrode impedances, with noise, thermal drift,
-  random-walk drift and 12-bit quantisation.
+  random-walk drift and 12-bit quantisation. How a tangential load moves the electrodes is
+  ``BioTacParams.shear_model`` (``SHEAR_MODELS``): "patch_shift" (ShadowHandover-v1, the default)
+  or "skin_stretch" (the skin's stretch behind a sheared contact as well).
 * ``contact_weights``, ``contact_area_m2`` and ``estimate_force_E`` are the analytic estimator
   of the paper (reliable object handover, Sec. II-B, Eq. 1-2), applied to tared readings.
 
