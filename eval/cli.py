@@ -93,10 +93,17 @@ def _soak(args: argparse.Namespace) -> dict:
     return write_soak(args.out, steps=args.steps, kills=args.kills, seed=args.seed)
 
 
-def _paper(args: argparse.Namespace) -> dict:
+def _paper(args: argparse.Namespace) -> str:
+    """The paper's release table (Sec. III-B: handovers and false releases of each policy on the
+    ``paper`` suite) and the report's path; every other figure is in the report."""
     from eval.report import write_paper_report
 
-    return write_paper_report(args.out)
+    figures = write_paper_report(args.out)
+    lines = ["The paper experiment (Sec. III-B, the paper suite; the paper: GMM-Bayes 20 handovers of 20, "
+             "no false release)", "", "| policy | handovers | false releases | episodes |", "| --- | --- | --- | --- |"]
+    lines += [f"| {name} | {st['handovers']} | {st['false_releases']} | {st['episodes']} |"
+              for name, st in figures["paper_suite"].items()]
+    return "\n".join(lines + ["", f"Report: {figures['report']}"])
 
 
 def _train(args: argparse.Namespace) -> dict:
@@ -117,7 +124,7 @@ def _compare(args: argparse.Namespace) -> dict:
     runs = [Path(r) for r in args.runs.split(",")] if args.runs else None
     result = compare(args.out, policies, suites, args.episodes, args.workers, not args.no_sweep, runs,
                      args.figure_episodes)
-    return {"report": str(Path(args.out) / "comparison.md"), "skipped_suites": result["skipped_suites"]}
+    return {"report": str(Path(args.out) / "comparison.md"), "suites": result["suites"]}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -203,17 +210,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run a subcommand and print its figures as JSON.  A user error (bad input: ValueError; a file
-    that cannot be read, written or locked: OSError) prints one line naming it and exits with 2,
-    argparse's code for a bad command line; anything else is a bug and keeps its traceback."""
+    """Run a subcommand and print its figures as JSON (a subcommand that returns text, as ``paper``
+    does, prints the text).  A user error (bad input: ValueError; a file that cannot be read,
+    written or locked, or a worker process lost: OSError) prints one line naming it and exits with
+    2, argparse's code for a bad command line; anything else is a bug and keeps its traceback."""
     args = build_parser().parse_args(argv)
     try:
         figures = args.run(args)
     except (ValueError, OSError) as err:
         print(f"handover {args.command}: error: {err}", file=sys.stderr)
         return USAGE_ERROR_EXIT
-    json.dump(figures, sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    if isinstance(figures, str):
+        print(figures)
+    else:
+        json.dump(figures, sys.stdout, indent=2)
+        sys.stdout.write("\n")
     return 0
 
 

@@ -20,14 +20,14 @@ all policies face the same episodes and the comparison is **paired**:
   stratified-bootstrap intervals (``rliable``);
 * ``DIR/comparison.md`` (the report) and ``DIR/comparison.json`` (every figure in it).
 
-Suites that do not exist in this version are skipped, and the report says so.  Each suite's
-directory may be grown: a later call with more policies plays only theirs (``eval.harness``).
+Every argument is checked before anything is played (suites, caps, runs, and each policy's first
+step: ``eval.harness.check_policies``).  Each suite's directory may be grown: a later call with
+more policies plays only theirs (``eval.harness``).
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from collections import Counter
 from pathlib import Path
 
@@ -35,7 +35,7 @@ import numpy as np
 from scipy.stats import binomtest
 
 from baselines import BASELINES
-from eval.harness import EPISODES_FILE, evaluate, summarize
+from eval.harness import EPISODES_FILE, check_policies, evaluate, summarize
 from handover_gym.scenarios import Scenario
 from handover_gym.suites import SUITES, load_suite
 from train.agents import AGENTS, shipped_path
@@ -63,13 +63,47 @@ def default_policies() -> list[str]:
     return [name for name in AGENTS if shipped_path(name).exists()] + list(BASELINES)
 
 
-def available_suites(names: tuple[str, ...] | list[str]) -> tuple[list[str], list[str]]:
-    """(suites that exist, suites skipped); a skipped one is said on stderr."""
-    present = [n for n in names if n in SUITES]
-    skipped = [n for n in names if n not in SUITES]
-    for name in skipped:
-        print(f"handover compare: suite {name!r} does not exist in this version; skipped", file=sys.stderr)
-    return present, skipped
+def check_suites(names: tuple[str, ...] | list[str]) -> list[str]:
+    """The suites named, repeats removed; ValueError naming the allowed suites for an unknown one
+    or for none at all (issue 20, item 10: a typo once gave an empty report and exit 0)."""
+    unknown = [n for n in names if n not in SUITES]
+    if unknown or not names:
+        raise ValueError(f"suites must be among {list(SUITES)}, got {unknown or 'none'}")
+    return list(dict.fromkeys(names))
+
+
+def run_labels(run_dirs: list[Path]) -> dict[str, Path]:
+    """``{label: run_dir}``: each run's label is the shortest tail of its path (``run``,
+    ``x1/run``, ...) that no other run shares, so that two runs with one basename both get a row
+    (issue 20, item 6); ValueError for a run given twice."""
+    resolved = [Path(r).resolve() for r in run_dirs]
+    if len(set(resolved)) != len(resolved):
+        raise ValueError(f"runs: a run is given twice in {[str(r) for r in run_dirs]}")
+    labels = {}
+    for path in resolved:
+        for depth in range(1, len(path.parts) + 1):
+            tail = "/".join(path.parts[-depth:])
+            if sum("/".join(other.parts[-depth:]) == tail for other in resolved) == 1:
+                labels[tail] = path
+                break
+    return labels
+
+
+def check_runs(run_dirs: list[Path]) -> dict[str, Path]:
+    """``{label: run_dir}`` (``run_labels``) once every run is checked: ValueError naming the run
+    or seed (``train.curves.seed_runs``) that is missing or holds no evaluations, ``train.json``
+    or ``best.zip``; checked before anything is played (issue 20, item 7)."""
+    from train.curves import seed_runs
+
+    labels = run_labels(run_dirs)
+    for run_dir in labels.values():
+        if not run_dir.is_dir():
+            raise ValueError(f"runs: {run_dir} is not a directory")
+        for path in seed_runs(run_dir).values():
+            missing = [name for name in ("train.json", "best.zip") if not (path / name).exists()]
+            if missing:
+                raise ValueError(f"runs: {path} holds no {' and no '.join(missing)}")
+    return labels
 
 
 def read_records(run_dir: Path) -> list[dict]:
@@ -253,21 +287,32 @@ def tradeoff(out: Path, policies: list[str], episodes: int | None, workers: int)
     return {"episodes": len(scenarios), "curves": curves, "points": points}
 
 
-def seed_figures(out: Path, run_dirs: list[Path], episodes: int | None, workers: int) -> dict:
-    """Learning curves of every run, and each seed's ``best.zip`` on the first ``episodes`` of
-    ``SEED_SUITE`` (all: None) with rliable's IQM."""
-    from train.curves import iqm_intervals, plot_learning_curves, run_algo, seed_runs
+def seed_policies(run_dir: Path) -> dict[str, str]:
+    """``{seed: "ALGO:PATH/best.zip"}``: the policy of each seed of a run (``train.curves.seed_runs``)."""
+    from train.curves import run_algo, seed_runs
 
-    labels = {run_dir.name: run_dir for run_dir in run_dirs}
+    return {seed: f"{run_algo(path)}:{path / 'best.zip'}" for seed, path in seed_runs(run_dir).items()}
+
+
+def _seed_directory(label: str) -> str:
+    """The comparison's directory of one run's seeds (a label's ``/`` made ``-``)."""
+    return "seeds-" + label.replace("/", "-")
+
+
+def seed_figures(out: Path, labels: dict[str, Path], episodes: int | None, workers: int) -> dict:
+    """Learning curves of every run (``{label: run_dir}``, ``check_runs``), and each seed's
+    ``best.zip`` on the first ``episodes`` of ``SEED_SUITE`` (all: None) with rliable's IQM."""
+    from train.curves import iqm_intervals, plot_learning_curves
+
     curves = plot_learning_curves(labels, out / "learning_curves.png")
     scores, per_seed = {}, {}
     for label, run_dir in labels.items():
-        runs = seed_runs(run_dir)
-        names = [f"{run_algo(path)}:{path / 'best.zip'}" for path in runs.values()]
-        summary = evaluate(load_suite(SEED_SUITE)[:episodes], names, out / f"seeds-{label}", workers=workers)
+        names = seed_policies(run_dir)
+        summary = evaluate(load_suite(SEED_SUITE)[:episodes], list(names.values()), out / _seed_directory(label),
+                           workers=workers)
         success = [(summary[n]["handover_rate"]["count"] + summary[n]["held_rate"]["count"]) / summary[n]["episodes"]
-                   for n in names]
-        per_seed[label] = dict(zip(runs, success))
+                   for n in names.values()]
+        per_seed[label] = dict(zip(names, success))
         scores[label] = np.asarray(success)[:, None]
     return {"learning_curves": curves, "per_seed_success": per_seed, "iqm": iqm_intervals(scores)}
 
@@ -278,23 +323,31 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
     """Write ``comparison.md`` / ``.json`` (and the figures) in ``out``; returns the JSON.
     ``episodes`` caps each suite (an int: every suite; a string: ``parse_episodes``);
     ``figure_episodes`` caps the trade-off's sweeps and the seeds' evaluations on ``test`` (None:
-    as many as ``test`` plays)."""
+    as many as ``test`` plays).  Every argument is checked first (ValueError naming it): suites
+    (``check_suites``), caps, ``runs`` (``check_runs``) and every policy, the seeds' too
+    (``eval.harness.check_policies``)."""
     out = Path(out)
+    if figure_episodes is not None and (isinstance(figure_episodes, bool) or not isinstance(figure_episodes, int)
+                                        or figure_episodes < 1):
+        raise ValueError(f"figure_episodes must be an integer >= 1 (or None: as test), got {figure_episodes!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     episodes = parse_episodes(None if episodes is None else str(episodes))
+    present = check_suites(suites)
+    labels = check_runs([Path(r) for r in runs]) if runs else {}
     test_cap = _cap(episodes, SWEEP_SUITE)
     figure_episodes = test_cap if figure_episodes is None else min(figure_episodes, test_cap or figure_episodes)
-    policies = list(policies or default_policies())
+    policies = list(dict.fromkeys(policies or default_policies()))
     if REFERENCE not in policies:
         policies.append(REFERENCE)
-    present, skipped = available_suites(suites)
-    result = {"policies": policies, "suites": present, "skipped_suites": skipped, "episodes_cap": episodes,
+    seed_names = [name for run_dir in labels.values() for name in seed_policies(run_dir).values()]
+    check_policies(policies + seed_names, load_suite(SWEEP_SUITE)[0])  # every policy, before any is played
+    result = {"policies": policies, "suites": present, "episodes_cap": episodes,
               "summaries": {}, "mcnemar": {}, "false_release_by_event": {}, "drop_causes": {}}
     lines = ["# Comparison of release policies", "",
              f"Every policy on the same episodes of each suite (harness seed 0{_cap_text(episodes)}). "
              "Rates in % with Wilson 95 % intervals; *success* is a handover or, without a pull, holding; "
              f"McNemar: exact two-sided test on the discordant episodes against {REFERENCE}.", ""]
-    if skipped:
-        lines += [f"Suites not in this version, skipped: {', '.join(skipped)}.", ""]
     for suite in present:
         summary = evaluate(_suite(suite, episodes), policies, out / suite, workers=workers)
         records = read_records(out / suite)
@@ -314,8 +367,8 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
         lines += ["## Trade-off", "", f"False release against missed handover on the first "
                   f"{result['tradeoff']['episodes']} {SWEEP_SUITE} episodes: the sweeps as curves, every policy as a point.",
                   "", f"![false release against missed handover on {SWEEP_SUITE}](tradeoff.png)", ""]
-    if runs:
-        result["seeds"] = seeds = seed_figures(out, [Path(r) for r in runs], figure_episodes, workers)
+    if labels:
+        result["seeds"] = seeds = seed_figures(out, labels, figure_episodes, workers)
         lines += ["## Training seeds", "", "![validation success against env steps](learning_curves.png)", "",
                   f"Success on the first {figure_episodes or len(load_suite(SEED_SUITE))} {SEED_SUITE} episodes of each seed's best.zip; interquartile mean across seeds with "
                   "stratified-bootstrap 95 % intervals (rliable).", "",

@@ -2,24 +2,27 @@
 
 ``evaluate`` plays every policy on every scenario of a suite and writes, in its output directory:
 
-=================  ==============================================================================
-file               content
-=================  ==============================================================================
-run.json           what the run is (suite size and checksum, policy names, seed, env kwargs);
-                   written first (atomically), checked on resume
-run.lock           held (``filelock``) while a run plays into the directory: a second run at
-                   the same time is refused, naming the holder written in run.lock.holder
-episodes.jsonl     one JSON record per finished episode (``run_episode``), appended and flushed
-                   as each episode ends, in the order they finish
-summary.json       per policy: outcome rates with Wilson 95 % intervals, latency, peak force
-summary.md         the same as a Markdown table, one row per policy
-=================  ==============================================================================
+=======================  ==============================================================================
+file                     content
+=======================  ==============================================================================
+run.json                 what the run is (suite size and checksum, policy names, seed, env kwargs);
+                         written first (atomically), checked on resume
+run.lock                 held (``filelock``) while a run plays into the directory: a second run at
+                         the same time is refused, naming the holder written in run.lock.holder
+episodes.jsonl           one JSON record per finished episode (``run_episode``), appended and flushed
+                         as each episode ends, in the order they finish
+episodes.dropped.jsonl   the lines a resume took out of episodes.jsonl (no complete record of this run:
+                         cut short, written by hand, an older record format), appended before the rewrite
+summary.json             per policy: outcome rates with Wilson 95 % intervals, latency, peak force
+summary.md               the same as a Markdown table, one row per policy
+=======================  ==============================================================================
 
 Episode ``i`` of the suite is played with seed ``seed + i`` by every policy, so all policies face
 the same episodes (same grasp, same sensor noise).  An interrupted run is resumed by calling
 ``evaluate`` again with the same arguments: finished episodes are read back, not replayed.
 Every record read back is checked (``_check_record``): a line that is not a complete record of
-this run's episode is dropped from ``episodes.jsonl`` and its episode played again.
+this run's episode is moved from ``episodes.jsonl`` to ``episodes.dropped.jsonl`` and its
+episode played again.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from filelock import FileLock, Timeout
 from scipy.stats import binomtest
 from tqdm import tqdm
 
-from eval.backends import BACKENDS, run_local, run_ray
+from eval.backends import BACKENDS, check_ray_address, run_local, run_ray
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.outcome import STATUSES, Outcome
 from handover_gym.scenarios import Scenario
@@ -55,6 +58,7 @@ CONFIDENCE_LEVEL = 0.95
 
 RUN_FILE, EPISODES_FILE, SUMMARY_FILE, SUMMARY_MD_FILE = "run.json", "episodes.jsonl", "summary.json", "summary.md"
 LOCK_FILE, LOCK_HOLDER_FILE = "run.lock", "run.lock.holder"
+DROPPED_FILE = "episodes.dropped.jsonl"  # the lines taken out of episodes.jsonl on resume, appended
 RECORD_KEYS = ("index", "policy", "seed", "scenario", "has_pull", "status", *OUTCOME_FIGURES,
                "truncation_reason", "steps", "wall_s")  # the keys of a ``run_episode`` record
 
@@ -124,6 +128,32 @@ class _EpisodeRunner:
         return run_episode(self.env, self.policies[name], scenario, seed, index)
 
 
+def check_policies(policy_names: list[str], scenario: Scenario, seed: int = 0,
+                   policy_factory: Callable | None = None, env_kwargs: dict | None = None) -> None:
+    """Build each policy and let it take the first step of ``scenario`` (played with ``seed``);
+    raise ValueError naming the policy if it cannot be built, is named otherwise, or fails on
+    that step (a model made for other observations, an action the env refuses), so that a bad
+    policy fails before a run writes anything or starts a worker (issue 20, item 8)."""
+    factory = policy_factory or _default_policy_factory
+    policies = {}
+    for name in policy_names:  # unknown names fail here, not in a worker
+        policies[name] = policy = factory(name)
+        if policy.name != name:
+            raise ValueError(f"policy_factory({name!r}) made a policy named {policy.name!r}")
+    env = ShadowHandoverEnv(**(env_kwargs or {}))
+    try:
+        for name, policy in policies.items():
+            observation, _ = env.reset(seed=seed, options={"scenario": scenario})
+            try:
+                policy.reset()
+                env.step(policy.act(observation))
+            except Exception as err:  # whatever the policy raises, said in one line naming it
+                raise ValueError(f"policy {name!r} fails on the first step of an episode: "
+                                 f"{type(err).__name__}: {err}") from err
+    finally:
+        env.close()
+
+
 def _run_description(scenarios: list[Scenario], policy_names: list[str], seed: int, env_kwargs: dict) -> dict:
     """What ``run.json`` holds; two calls of ``evaluate`` with equal descriptions play the same episodes."""
     suite_json = json.dumps([s.to_dict() for s in scenarios], sort_keys=True)
@@ -170,15 +200,16 @@ def _read_finished(path: Path, run: dict, scenario_dicts: list[dict]) -> dict[tu
     """The records already in ``episodes.jsonl``, keyed by (policy, index).
 
     A line that is not a complete record of this run (``_check_record``: a last line cut short by
-    an interrupted run, a line written by hand) is dropped from the file, with a warning, so that
-    its episode is played again; a missing final newline is added.  A record of another run's
+    an interrupted run, a line written by hand, a record of an older format) is moved from the
+    file to ``DROPPED_FILE`` beside it (appended and synced before the file is rewritten), with a
+    warning, so that its episode is played again; a missing final newline is added.  A record of another run's
     episode or a repeated (policy, index) raises ValueError.
     """
     if not path.exists():
         return {}
     content = path.read_bytes()
     lines = io.BytesIO(content).readlines()
-    finished, good_lines, dropped = {}, [], []
+    finished, good_lines, removed_lines, dropped = {}, [], [], []
     for number, line in enumerate(lines, 1):
         try:
             record = json.loads(line)
@@ -191,13 +222,21 @@ def _read_finished(path: Path, run: dict, scenario_dicts: list[dict]) -> dict[tu
         if key is None:
             if record is not None or number < len(lines):  # not the usual last line cut short
                 dropped.append(number)
+            removed_lines.append(line if line.endswith(b"\n") else line + b"\n")
             continue
         if key in finished:
             raise ValueError(f"{path}, line {number}: episode {key} is recorded twice")
         finished[key] = record
         good_lines.append(line if line.endswith(b"\n") else line + b"\n")
+    backup = path.with_name(DROPPED_FILE)
     if dropped:
-        warnings.warn(f"{path}: line(s) {dropped} are not complete episode records; their episodes are played again")
+        warnings.warn(f"{path}: line(s) {dropped} are not complete episode records (kept in {backup}); "
+                      "their episodes are played again")
+    if removed_lines:  # kept before the rewrite: a record of an older format is never lost
+        with backup.open("ab") as f:
+            f.write(b"".join(removed_lines))
+            f.flush()
+            os.fsync(f.fileno())
     kept = b"".join(good_lines)
     if kept != content:
         _write_atomically(path, kept)
@@ -324,7 +363,9 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
       playing into raises RunDirectoryInUse (an OSError) naming the holder, before it writes.
     * ``backend`` ``"ray"`` (``eval.backends``): the episodes run as Ray actors' tasks, ``workers``
       actors (None: one per CPU of the cluster) on the cluster at ``address`` (None: a local Ray
-      instance started for the run); the records and the summary are the local backend's.
+      instance started for the run); the records and the summary are the local backend's.  An
+      ``address`` that accepts no connection (``check_ray_address``) raises ValueError within
+      seconds, before anything is written.
     * ``policy_factory(name)`` builds a policy (default ``eval.policies.make_policy``); it must be
       picklable (a module-level function) when ``workers`` > 1, and the policy's ``name`` must be
       the name asked for.  ``env_kwargs`` must be JSON-able (it goes into ``run.json``).
@@ -341,6 +382,8 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if workers is None and backend == "local":
         workers = 1
+    if backend == "ray":
+        check_ray_address(address)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be an integer >= 1 (or None on Ray), got {workers!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:  # numpy seeds are >= 0
@@ -349,10 +392,7 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
         run = json.loads(json.dumps(_run_description(scenarios, policy_names, seed, env_kwargs)))
     except TypeError as err:
         raise ValueError(f"env_kwargs must be JSON-able (it is recorded in {RUN_FILE}): {err}") from None
-    for name in policy_names:  # unknown names fail here, not in a worker
-        policy = (policy_factory or _default_policy_factory)(name)
-        if policy.name != name:
-            raise ValueError(f"policy_factory({name!r}) made a policy named {policy.name!r}")
+    check_policies(policy_names, scenarios[0], seed, policy_factory, env_kwargs)
 
     out_dir.mkdir(parents=True, exist_ok=True)
     with _run_lock(out_dir):

@@ -1,7 +1,8 @@
-"""``handover compare``: paired McNemar, the false-release breakdown, skipped suites, the report;
-and the training figures (learning curves, rliable's IQM)."""
+"""``handover compare``: paired McNemar, the false-release breakdown, the report, arguments checked
+before anything is played; and the training figures (learning curves, rliable's IQM)."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -37,13 +38,12 @@ def test_false_release_is_attributed_to_the_event_in_progress():
     assert event.type not in event_at_release(record).split("+")
 
 
-def test_compare_writes_the_report_and_skips_missing_suites_loudly(tmp_path, capsys):
-    result = compare(tmp_path, ["never", "threshold", "gmm-bayes"], suites=("paper", "no-such-suite"),
-                     episodes=2, workers=1, sweep=False)
-    assert result["skipped_suites"] == ["no-such-suite"]
-    assert "no-such-suite" in capsys.readouterr().err
+def test_compare_writes_the_report(tmp_path):
+    result = compare(tmp_path, ["never", "threshold", "gmm-bayes"], suites=("paper",), episodes=2, workers=1,
+                     sweep=False)
+    assert result["suites"] == ["paper"]
     report = (tmp_path / "comparison.md").read_text()
-    assert "### paper" in report and "no-such-suite" in report
+    assert "### paper" in report
     assert set(result["mcnemar"]["paper"]) == {"never", "threshold"}
     assert json.loads((tmp_path / "comparison.json").read_text())["summaries"]["paper"]["never"]["episodes"] == 2
 
@@ -111,3 +111,48 @@ def test_tradeoff_points_come_from_the_sweeps_episodes(tmp_path):
     first_two = summarize([r for r in read_records(tmp_path / "test") if r["index"] < 2], ["never", "gmm-bayes"])
     assert result["tradeoff"]["points"] == {n: _miss_fr(first_two[n]) for n in ("never", "gmm-bayes")}
     assert "first 2 test episodes" in (tmp_path / "comparison.md").read_text()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--suites", "papr"], r"suites must be among \['paper', .*got \['papr'\]"),
+    (["--suites", "paper", "--figure-episodes", "-1"], r"figure_episodes must be an integer >= 1 .*got -1"),
+    (["--suites", "paper", "--figure-episodes", "0"], r"figure_episodes must be an integer >= 1 .*got 0"),
+    (["--suites", "paper", "--runs", "/no/such/run"], r"runs: /no/such/run is not a directory"),
+    (["--suites", "paper", "--workers", "0"], r"workers must be an integer >= 1, got 0"),
+])
+def test_compare_checks_every_argument_before_playing_anything(tmp_path, capsys, argv, message):
+    from eval.cli import main
+
+    out = tmp_path / "cmp"
+    assert main(["compare", "--out", str(out), "--policy", "never", "--episodes", "1"] + argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and re.search(message, err), err
+    assert not out.exists()  # nothing played, nothing written
+
+
+def test_two_runs_with_one_basename_get_a_row_each(tmp_path, monkeypatch):
+    from eval import compare as compare_module
+
+    for parent, success in (("x1", 0.25), ("x2", 0.75)):
+        run = tmp_path / parent / "run"
+        run.mkdir(parents=True)
+        (run / "evaluations.jsonl").write_text(json.dumps({"timesteps": 1000, "success_rate": success}) + "\n")
+        (run / "train.json").write_text(json.dumps({"algo": "ppo"}))
+        (run / "best.zip").write_bytes(b"")
+    labels = compare_module.check_runs([tmp_path / "x1" / "run", tmp_path / "x2" / "run"])
+    assert list(labels) == ["x1/run", "x2/run"]
+    played = {}
+
+    def fake_evaluate(scenarios, names, out_dir, workers):  # no agent to load: success from the path
+        played[out_dir.name] = names
+        return {n: {"handover_rate": {"count": 1 if "x2" in n else 0}, "held_rate": {"count": 0}, "episodes": 1}
+                for n in names}
+
+    monkeypatch.setattr(compare_module, "evaluate", fake_evaluate)
+    (tmp_path / "cmp").mkdir()
+    seeds = compare_module.seed_figures(tmp_path / "cmp", labels, 1, 1)
+    assert seeds["per_seed_success"] == {"x1/run": {"run": 0.0}, "x2/run": {"run": 1.0}}
+    assert set(seeds["iqm"]) == {"x1/run", "x2/run"} and set(played) == {"seeds-x1-run", "seeds-x2-run"}
+    assert set(seeds["learning_curves"]) == {"x1/run", "x2/run"}
+    with pytest.raises(ValueError, match="a run is given twice"):
+        compare_module.check_runs([tmp_path / "x1" / "run", tmp_path / "x1" / "run"])

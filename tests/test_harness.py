@@ -195,6 +195,33 @@ def test_unknown_policy_is_refused_before_anything_is_written(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+class ModelForOtherObservations(NeverRelease):
+    """Fails at its first ``act`` as an SB3 model made for another observation shape does."""
+
+    name = "other-shape"
+
+    def act(self, observation: np.ndarray) -> int:
+        raise RuntimeError("mat1 and mat2 shapes cannot be multiplied (1x31 and 40x64)")
+
+
+class FloatAction(NeverRelease):
+    """Answers with an action the env refuses (a float where {0, 1} is asked)."""
+
+    name = "float-action"
+
+    def act(self, observation: np.ndarray) -> float:
+        return 0.7
+
+
+@pytest.mark.parametrize("bad", [ModelForOtherObservations, FloatAction])
+def test_a_policy_that_fails_its_first_step_is_refused_before_anything_is_written(tmp_path, bad):
+    factory = {**POLICIES, bad.name: bad}
+    with pytest.raises(ValueError, match=f"policy '{bad.name}' fails on the first step of an episode"):
+        evaluate(SUITE, ["never", bad.name], tmp_path / "run", policy_factory=lambda name: factory[name](),
+                 progress=False)
+    assert not (tmp_path / "run").exists()  # no run.json
+
+
 class UnstableEnv:
     """Stands in for the env: truncates (unstable physics) at its third step."""
 

@@ -73,3 +73,16 @@ def test_a_killed_ray_eval_resumes_without_losing_or_doubling_an_episode(local_r
     summary = evaluate(load_suite("paper")[:EPISODES], POLICIES, tmp_path, workers=2, backend="ray", progress=False)
     assert summary == local_summary
     assert _records(tmp_path) == _records(local_dir)
+
+
+@pytest.mark.parametrize("address", ["127.0.0.1:1", "nosuchhost.invalid:6379", "ray://127.0.0.1:1", "127.0.0.1"])
+def test_an_unreachable_ray_address_exits_2_in_one_line_within_seconds(tmp_path, address):
+    started = time.monotonic()
+    completed = subprocess.run([sys.executable, "-m", "eval.cli", "eval", "--suite", "paper", "--policy", "never",
+                                "--backend", "ray", "--address", address, "--out", str(tmp_path / "run")],
+                               cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert time.monotonic() - started < 60  # Ray alone: minutes of retries (issue 20, item 3)
+    assert completed.returncode == 2
+    assert completed.stderr.count("\n") == 1 and "handover eval: error:" in completed.stderr
+    assert address in completed.stderr
+    assert not (tmp_path / "run").exists()  # nothing written

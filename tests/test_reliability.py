@@ -13,7 +13,7 @@ import pytest
 from filelock import FileLock
 
 from eval import harness
-from eval.harness import (EPISODES_FILE, LOCK_FILE, LOCK_HOLDER_FILE, RUN_FILE, RunDirectoryInUse, evaluate,
+from eval.harness import (DROPPED_FILE, EPISODES_FILE, LOCK_FILE, LOCK_HOLDER_FILE, RUN_FILE, RunDirectoryInUse, evaluate,
                           worker_processes)
 import handover_gym.env as env_module
 from eval.cli import main
@@ -55,6 +55,18 @@ def test_a_line_that_is_no_complete_record_is_played_again(quiet_run, tmp_path, 
         assert run_quiet(tmp_path) == summary
     lines = (tmp_path / EPISODES_FILE).read_text().splitlines()
     assert lines[0] == first and sorted(json.loads(line)["index"] for line in lines) == [0, 1]
+
+
+def test_records_of_an_older_format_are_played_again_and_kept_aside(quiet_run, tmp_path):
+    original_dir, summary = quiet_run
+    tmp_path.joinpath(RUN_FILE).write_bytes((original_dir / RUN_FILE).read_bytes())
+    older = [json.dumps({k: v for k, v in json.loads(line).items() if k not in ("steps", "truncation_reason")})
+             for line in (original_dir / EPISODES_FILE).read_text().splitlines()]  # before those keys existed
+    tmp_path.joinpath(EPISODES_FILE).write_text("".join(line + "\n" for line in older))
+    with pytest.warns(UserWarning, match=f"kept in .*{DROPPED_FILE}"):
+        assert run_quiet(tmp_path) == summary
+    assert (tmp_path / DROPPED_FILE).read_text().splitlines() == older  # every line, as it was
+    assert len((tmp_path / EPISODES_FILE).read_text().splitlines()) == len(QUIET)
 
 
 def test_a_record_of_another_seed_is_refused(quiet_run, tmp_path):
@@ -211,3 +223,17 @@ def test_a_run_killed_twice_and_resumed_holds_every_episode_once_and_the_same_su
     uninterrupted = evaluate(KILL_SUITE, ["never"], tmp_path / "in-process", progress=False)
     assert json.loads((tmp_path / "killed" / "summary.json").read_text()) == uninterrupted
     assert figures["every_episode_exactly_once"] and figures["records_identical"] and figures["summary_identical"]
+
+
+def test_handover_paper_prints_the_papers_table_and_the_reports_path(tmp_path, capsys, monkeypatch):
+    import eval.report
+
+    figures = {"paper_suite": {"gmm-bayes": {"handovers": 20, "false_releases": 0, "episodes": 20},
+                               "never": {"handovers": 0, "false_releases": 0, "episodes": 20}},
+               "fig1": {"ratio": 2.5}, "holding_all_held": True, "report": str(tmp_path / "report.md")}
+    monkeypatch.setattr(eval.report, "write_paper_report", lambda out_dir: figures)  # the experiment: its own tests
+    assert main(["paper", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert "| gmm-bayes | 20 | 0 | 20 |" in printed and "| never | 0 | 0 | 20 |" in printed
+    assert printed[-1] == f"Report: {tmp_path / 'report.md'}"
+    assert len(printed) < 12 and not any("ratio" in line for line in printed)  # no dump of every figure
