@@ -115,6 +115,7 @@ def test_tradeoff_points_come_from_the_sweeps_episodes(tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["--suites", "papr"], r"suites must be among \['paper', .*got \['papr'\]"),
+    (["--suites", "paper,papr"], r"suites must be among \['paper', .*got \['papr'\]"),  # not paper alone
     (["--suites", "paper", "--figure-episodes", "-1"], r"figure_episodes must be an integer >= 1 .*got -1"),
     (["--suites", "paper", "--figure-episodes", "0"], r"figure_episodes must be an integer >= 1 .*got 0"),
     (["--suites", "paper", "--runs", "/no/such/run"], r"runs: /no/such/run is not a directory"),
