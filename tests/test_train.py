@@ -51,12 +51,15 @@ class _Runs(dict):
         super().__init__()
         self.factory = factory
 
-    def __missing__(self, algo):
-        root = self.factory.mktemp(algo)
-        info = train(algo, 0, 300, root / "run", tiny_config(algo, root, eval_workers=2))  # through the pool
+    def __missing__(self, name):
+        algo = name.removesuffix("-symmetric")  # "ppo-symmetric": PPO without the asymmetric critic
+        settings = {"asymmetric_critic": False} if name.endswith("-symmetric") else {}
+        root = self.factory.mktemp(name)
+        info = train(algo, 0, 300, root / "run", tiny_config(algo, root, eval_workers=2, normalize_episodes=1,
+                                                             **settings))  # through the pool
         assert info["steps"] >= 300
-        self[algo] = root / "run"
-        return self[algo]
+        self[name] = root / "run"
+        return self[name]
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +84,8 @@ def test_each_algorithm_trains_and_saves(trained, algo):
 def test_release_prior_starts_the_policy_cautious(tmp_path):
     from train.train import build_model, make_vec_env_for
 
-    hyperparams, settings = load_config("ppo", tiny_config("ppo", tmp_path))
+    # the plain observation (the asymmetric critic's PPO has the same action head: train.critic)
+    hyperparams, settings = load_config("ppo", tiny_config("ppo", tmp_path, asymmetric_critic=False, normalize_episodes=1))
     hyperparams["n_envs"] = 1
     env = make_vec_env_for(hyperparams, 0)
     model = build_model("ppo", hyperparams, settings, env, 0)
@@ -105,7 +109,8 @@ def _sb3_stacked(observations: list[np.ndarray], frames: int) -> list[np.ndarray
 
 @pytest.mark.parametrize("algo", ["ppo", "dqn"])
 def test_saved_agent_loads_without_env_and_acts_as_model_predict(trained, algo, tmp_path):
-    model = load_model(algo, trained[algo] / "final.zip")
+    # the asymmetric critic's PPO: tests/test_rl_setup.py (its model takes privileged inputs too)
+    model = load_model(algo, trained[f"{algo}-symmetric" if algo == "ppo" else algo] / "final.zip")
     observations = episode_observations(60)
     stacked = _sb3_stacked(observations, 4)
     # move the decision boundary to the middle of these states so that both actions occur

@@ -11,6 +11,8 @@ mode switch, tensor conversion and distribution object (half of its time per cal
 Names: ``ppo``, ``dqn``, ``recurrent-ppo`` and ``classifier`` load the shipped files in
 ``train/agents/`` (package data); ``ppo:PATH``, ``dqn:PATH``, ``recurrent-ppo:PATH`` and
 ``classifier:PATH`` load a file of a run (``runs/ppo-0/best.zip``, ``runs/classifier/classifier.pt``).
+An SB3 agent with a decision file beside its zip (``best.decision.json``, ``train.decision``) plays
+the threshold chosen there on validation; without one, the argmax.
 """
 
 from __future__ import annotations
@@ -51,29 +53,45 @@ def shipped_path(name: str) -> Path:
 
 
 class AgentPolicy:
-    """A trained SB3 model as a ``ReleasePolicy``; ``name`` is the name it was asked for."""
+    """A trained SB3 model as a ``ReleasePolicy``; ``name`` is the name it was asked for.
 
-    def __init__(self, model, name: str):
-        self.model, self.name = model, name
-        shape = model.observation_space.shape
+    ``threshold`` None plays the argmax (SB3's deterministic action); a number plays the decision
+    rule ``train.decision`` chose on validation: release when ``release_score`` -- pi(release) for
+    PPO and RecurrentPPO, Q(release) - Q(hold) for DQN -- exceeds it."""
+
+    def __init__(self, model, name: str, threshold: float | None = None):
+        self.model, self.name, self.threshold = model, name, threshold
+        policy = model.policy
+        # the actor's input: an asymmetric critic's extra (privileged) columns are never fed (train.critic)
+        extractor = getattr(policy, "features_extractor", None)
+        width = getattr(extractor, "observation_dim", None) or model.observation_space.shape[-1]
+        self.asymmetric = hasattr(policy, "action_logits")
         # VecFrameStack concatenates frames along the last axis, oldest first
-        self.frames = shape[-1] // FEATURES_DIM if len(shape) == 1 else 1
-        self.recurrent = hasattr(model.policy, "lstm_actor")
-        model.policy.set_training_mode(False)
+        self.frames = width // FEATURES_DIM if len(model.observation_space.shape) == 1 else 1
+        self.input_shape = (width,) if self.asymmetric else model.observation_space.shape
+        self.recurrent = hasattr(policy, "lstm_actor")
+        policy.set_training_mode(False)
         self.reset()
 
     def reset(self) -> None:
         self.state = None
         self.episode_start = np.ones((1,), dtype=bool)
-        self.stack = np.zeros(self.model.observation_space.shape, dtype=np.float32)
+        self.stack = np.zeros(self.input_shape, dtype=np.float32)
 
-    def act(self, observation: np.ndarray) -> int:
+    def _input(self, observation: np.ndarray) -> np.ndarray:
+        """The observation as the model takes it (stacked as ``VecFrameStack`` stacked it in training)."""
         observation = np.asarray(observation, dtype=np.float32)
         if self.frames > 1:
             width = observation.shape[-1]
             self.stack = np.roll(self.stack, -width, axis=-1)
             self.stack[..., -width:] = observation
             observation = self.stack
+        return observation
+
+    def act(self, observation: np.ndarray) -> int:
+        if self.threshold is not None:
+            return int(self.release_score(observation) > self.threshold)
+        observation = self._input(observation)
         if self.recurrent:
             action, self.state = self.model.predict(observation, state=self.state,
                                                     episode_start=self.episode_start, deterministic=True)
@@ -81,12 +99,33 @@ class AgentPolicy:
             return int(action)
         return int(self._scores(torch.from_numpy(observation[None])).argmax())
 
+    def release_score(self, observation: np.ndarray) -> float:
+        """pi(release | observation) (PPO, RecurrentPPO) or Q(release) - Q(hold) (DQN); advances the
+        frame stack and the recurrent state as ``act`` does."""
+        x = torch.from_numpy(self._input(observation)[None])
+        policy = self.model.policy
+        if self.recurrent:
+            zeros = torch.zeros(policy.lstm_hidden_state_shape)
+            state = (zeros, zeros) if self.state is None else tuple(torch.as_tensor(s) for s in self.state)
+            with torch.no_grad():
+                distribution, state = policy.get_distribution(x, state, torch.as_tensor(self.episode_start,
+                                                                                        dtype=torch.float32))
+            self.state = tuple(s.numpy() for s in state)  # as predict keeps it
+            self.episode_start = np.zeros((1,), dtype=bool)
+            return float(distribution.distribution.probs[0, 1])
+        scores = self._scores(x)[0]
+        if hasattr(policy, "q_net"):
+            return float(scores[1] - scores[0])
+        return float(torch.softmax(scores, 0)[1])
+
     def _scores(self, observation: torch.Tensor) -> torch.Tensor:
         """PPO's action logits or DQN's Q-values of a batch of observations."""
         policy = self.model.policy
         with torch.no_grad():
             if hasattr(policy, "q_net"):
                 return policy.q_net(observation)
+            if self.asymmetric:
+                return policy.action_logits(observation)
             features = policy.extract_features(observation, policy.pi_features_extractor)
             return policy.action_net(policy.mlp_extractor.forward_actor(features))
 
@@ -114,6 +153,8 @@ def make_agent(name: str):
 
         policy = ClassifierPolicy.load(file)
     else:
-        policy = AgentPolicy(load_model(base, file), name)
+        from train.decision import read_threshold
+
+        policy = AgentPolicy(load_model(base, file), name, read_threshold(file))
     policy.name = name
     return policy

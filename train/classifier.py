@@ -192,30 +192,27 @@ class ReleaseAtStep:
         return int(self.step is not None and self.calls > self.step)
 
 
-def _probability_trace(env: ShadowHandoverEnv, policy: ClassifierPolicy, scenario, seed: int) -> np.ndarray:
-    """The policy's probability at every sample of the scenario's never-release rollout."""
+def score_trace(env: ShadowHandoverEnv, reset, score, scenario, seed: int) -> np.ndarray:
+    """A policy's ``score`` of every sample of the scenario's never-release rollout (``reset`` first)."""
     trace = []
 
     def hold(observation: np.ndarray) -> int:
-        trace.append(policy.probability(observation))
+        trace.append(score(observation))
         return 0
 
-    play(env, policy.reset, hold, scenario, seed)
+    play(env, reset, hold, scenario, seed)
     return np.asarray(trace)
 
 
-def select_rule(policy: ClassifierPolicy, episodes: int, thresholds=THRESHOLDS, confirms=CONFIRMS) -> dict:
-    """``{(threshold, confirm): {"success_rate", "false_release_rate", "statuses"}}`` on the first
-    ``episodes`` validation scenarios, by replay (module docstring)."""
-    scenarios = validation_scenarios(episodes=episodes)
-    env = ShadowHandoverEnv()
-    probabilities = [_probability_trace(env, policy, s, SELECTION_SEED + i) for i, s in enumerate(scenarios)]
+def replay_rules(env: ShadowHandoverEnv, scenarios, traces: list[np.ndarray], rules, release_step) -> dict:
+    """``{rule: {"success_rate", "false_release_rate", "statuses"}}``: each episode played with the
+    release at ``release_step(trace, rule)`` (None: never), each distinct (episode, step) once."""
     statuses: dict[tuple[int, int | None], str] = {}
     scores = {}
-    for rule in ((t, c) for t in thresholds for c in confirms):
+    for rule in rules:
         played = []
         for i, scenario in enumerate(scenarios):
-            step = first_release(probabilities[i], *rule)
+            step = release_step(traces[i], rule)
             if (i, step) not in statuses:
                 schedule = ReleaseAtStep(step)
                 statuses[i, step] = play(env, schedule.reset, schedule.act, scenario, SELECTION_SEED + i)
@@ -224,6 +221,18 @@ def select_rule(policy: ClassifierPolicy, episodes: int, thresholds=THRESHOLDS, 
         scores[rule] = {"success_rate": summary["success_rate"],
                         "false_release_rate": summary["statuses"].get("false_release", 0) / len(played),
                         "statuses": summary["statuses"]}
+    return scores
+
+
+def select_rule(policy: ClassifierPolicy, episodes: int, thresholds=THRESHOLDS, confirms=CONFIRMS) -> dict:
+    """``{(threshold, confirm): {"success_rate", "false_release_rate", "statuses"}}`` on the first
+    ``episodes`` validation scenarios, by replay (module docstring)."""
+    scenarios = validation_scenarios(episodes=episodes)
+    env = ShadowHandoverEnv()
+    probabilities = [score_trace(env, policy.reset, policy.probability, s, SELECTION_SEED + i)
+                     for i, s in enumerate(scenarios)]
+    scores = replay_rules(env, scenarios, probabilities, [(t, c) for t in thresholds for c in confirms],
+                          lambda trace, rule: first_release(trace, *rule))
     env.close()
     return scores
 

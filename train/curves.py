@@ -2,9 +2,11 @@
 
 A run directory is what ``train.train`` writes (``evaluations.jsonl``, ``train.json``); an
 algorithm's seeds are ``DIR/seed-S`` (``train.py --seeds``).  ``plot_learning_curves`` draws the
-validation success against env steps, one line per seed; ``iqm_intervals`` gives the interquartile
-mean across runs with stratified-bootstrap 95 % intervals (``rliable``, Agarwal et al., NeurIPS 2021:
-the figures it recommends for few-seed RL results).
+validation success against env steps: each algorithm's interquartile mean across its seeds with its
+95 % band (``iqm_curve``), its seeds as faint lines without a legend entry, and reference lines
+(GMM-Bayes, the classifier, ``never``: figures of the same validation slice, given by the caller);
+``iqm_intervals`` gives the interquartile mean across runs with stratified-bootstrap 95 % intervals
+(``rliable``, Agarwal et al., NeurIPS 2021: the figures it recommends for few-seed RL results).
 """
 
 from __future__ import annotations
@@ -41,9 +43,23 @@ def curve_table(run_dirs: dict[str, Path]) -> dict[str, dict[str, list[list[floa
             for label, run_dir in run_dirs.items()}
 
 
+def iqm_curve(seeds: dict[str, list[list[float]]], seed: int = 0) -> dict[str, list[float]]:
+    """``{"steps", "iqm", "lo", "hi"}``: at every evaluation step all seeds reached, the IQM of their
+    success and its 95 % interval (``iqm_intervals``)."""
+    by_seed = [dict((int(t), v) for t, v in points) for points in seeds.values() if points]
+    steps = sorted(set.intersection(*(set(points) for points in by_seed))) if by_seed else []
+    curve = {"steps": steps, "iqm": [], "lo": [], "hi": []}
+    for t in steps:
+        result = iqm_intervals({"at": np.array([points[t] for points in by_seed])}, seed)["at"]
+        curve["iqm"].append(result["iqm"])
+        curve["lo"].append(result["ci95"][0])
+        curve["hi"].append(result["ci95"][1])
+    return curve
+
+
 def plot_learning_curves(run_dirs: dict[str, Path], out_png: Path, reference: dict[str, float] | None = None) -> dict:
-    """Validation success against env steps, all seeds of every run; ``reference``: horizontal
-    lines (e.g. ``never``'s success on the same slice).  Returns the plotted numbers."""
+    """Validation success against env steps (module docstring); ``reference``: horizontal lines
+    (name: success on the same validation slice).  Returns the plotted per-seed numbers."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -52,16 +68,18 @@ def plot_learning_curves(run_dirs: dict[str, Path], out_png: Path, reference: di
     table = curve_table(run_dirs)
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for k, (label, seeds) in enumerate(table.items()):
-        for j, (seed, points) in enumerate(seeds.items()):
+        for points in seeds.values():
             steps, success = zip(*points) if points else ((), ())
-            ax.plot(steps, success, color=f"C{k}", alpha=0.85, label=label if j == 0 else None)
-    for name, value in (reference or {}).items():
-        ax.axhline(value, color="grey", linestyle="--", linewidth=1)
-        ax.annotate(name, (0, value), color="grey", fontsize=8, va="bottom")
+            ax.plot(steps, success, color=f"C{k}", alpha=0.25, linewidth=0.8)
+        curve = iqm_curve(seeds)
+        ax.plot(curve["steps"], curve["iqm"], color=f"C{k}", linewidth=2, label=f"{label} (IQM of {len(seeds)} seeds)")
+        ax.fill_between(curve["steps"], curve["lo"], curve["hi"], color=f"C{k}", alpha=0.2, linewidth=0)
+    for j, (name, value) in enumerate((reference or {}).items()):
+        ax.axhline(value, color="grey", linestyle=("--", ":", "-.")[j % 3], linewidth=1, label=f"{name} ({value:.3f})")
     ax.set_xlabel("env steps")
     ax.set_ylabel("validation success (handover or held)")
     ax.set_ylim(0, 1)
-    ax.legend(loc="lower right")
+    ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     out_png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=120)

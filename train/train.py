@@ -49,6 +49,13 @@ train.json          the config, the seed, the steps, wall time, training env ste
   ``eval_workers`` processes (``train.selection.ValidationPool``, started once per run; default one
   per core, 1 plays them in this process): the same statuses, episode by episode, as in this
   process, on the cores the training env's workers leave idle while the evaluation runs.
+* **Issue 19's set-up** (the configs): gamma = 1 (episodes always end); ``normalize``: a frozen
+  standardising extractor shipped in the zip (``train.normalize``); ``env_wrapper`` ends with
+  ``train.shaping.PotentialShaping`` (potential-based shaping from ``info["receiver_can_carry"]``,
+  optimum unchanged); ``asymmetric_critic`` (PPO): the critic also reads privileged state, the actor
+  the observation only (``train.critic``); DQN's release-time draws over the whole episode with
+  8-step returns; the decision threshold is chosen afterwards on validation (``train.decision``);
+  ``train.driver`` runs the seeds x algorithms budget, the report and the ablation.
 * **Resumable**: restarted with the same ``--out``, a run loads the last checkpoint (and DQN's replay
   buffer), its step count and its evaluation history (best score, next evaluation step), and
   trains the remaining steps.  The RNG streams are not restored, so a resumed run is not bit-for-bit
@@ -120,6 +127,9 @@ TRAIN_DEFAULTS = {
     "eval_workers": None,  # processes playing the validation evaluations (None: one per core; 1: in this process)
     "exploration": "epsilon",  # DQN: SB3's epsilon-greedy, or "release-time" (train.exploration)
     "release_time_max_step": 800,  # DQN with release-time exploration: T ~ U[0, this) steps
+    "normalize": False,  # standardise the observation by frozen statistics shipped in the agent (train.normalize)
+    "normalize_episodes": 20,  # never-release rollouts the statistics are computed from (train.normalize.STAT_EPISODES)
+    "asymmetric_critic": False,  # PPO: the critic also sees privileged state, the actor does not (train.critic)
 }
 EXPLORATIONS = ("epsilon", "release-time")
 LOG_FILE, BEST_FILE, FINAL_FILE, INFO_FILE, CHECKPOINTS, LOGS = (
@@ -143,6 +153,8 @@ def load_config(algo: str, path: Path | None = None) -> tuple[dict, dict]:
     eval_workers(settings)  # a bad value fails here, before a run is started
     if settings["exploration"] != "epsilon" and algo != "dqn":
         raise ValueError(f"{TRAIN_SECTION}.exploration {settings['exploration']!r} is for dqn only, got algo {algo!r}")
+    if settings["asymmetric_critic"] and algo != "ppo":
+        raise ValueError(f"{TRAIN_SECTION}.asymmetric_critic is for ppo only, got algo {algo!r}")
     return dict(data[ENV_ID]), settings
 
 
@@ -151,8 +163,16 @@ def _import_object(dotted: str):
     return getattr(__import__(module, fromlist=[name]), name)
 
 
-def make_vec_env_for(hyperparams: dict, seed: int, n_workers: int | None = None):
-    """``n_envs`` envs, wrapped as configured, on ``n_workers`` processes of the batched vector env
+def env_wrappers(hyperparams: dict, settings: dict) -> list[str]:
+    """The training env's wrappers, innermost first: the config's ``env_wrapper`` (one dotted path
+    or a list, as rl-zoo3 reads it), then ``train.critic.PrivilegedObservation`` for an asymmetric critic."""
+    wrappers = hyperparams.get("env_wrapper") or []
+    wrappers = [wrappers] if isinstance(wrappers, str) else list(wrappers)
+    return wrappers + (["train.critic.PrivilegedObservation"] if settings.get("asymmetric_critic") else [])
+
+
+def make_vec_env_for(hyperparams: dict, seed: int, n_workers: int | None = None, wrappers: list[str] | None = None):
+    """``n_envs`` envs, wrapped in ``wrappers`` (default: the config's), on ``n_workers`` processes of the batched vector env
     (``handover_gym.vector``: each worker steps a block of envs per message; default one worker
     per core, at most ``n_envs``; the config's ``handover_train.n_workers``), seeded ``seed + i``, with SB3's episode statistics."""
     from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor
@@ -161,7 +181,8 @@ def make_vec_env_for(hyperparams: dict, seed: int, n_workers: int | None = None)
 
     n_envs = int(hyperparams.get("n_envs", 1))
     vec = BatchedSB3VecEnv(ENV_ID, n_envs, num_workers=n_workers,
-                           env_kwargs=hyperparams.get("env_kwargs") or {}, wrapper_path=hyperparams.get("env_wrapper"))
+                           env_kwargs=hyperparams.get("env_kwargs") or {},
+                           wrapper_paths=env_wrappers(hyperparams, {}) if wrappers is None else wrappers)
     vec.seed(seed)
     vec = VecMonitor(vec)
     if hyperparams.get("frame_stack"):
@@ -199,8 +220,19 @@ def build_model(algo: str, hyperparams: dict, settings: dict, env, seed: int):
     kwargs = {k: v for k, v in hyperparams.items() if k not in ZOO_KEYS}
     if settings["exploration"] == "release-time":
         kwargs["release_time_max_step"] = settings["release_time_max_step"]
-    model = model_class(algo, settings)(hyperparams.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", verbose=0,
-                             policy_kwargs=hyperparams.get("policy_kwargs"), **kwargs)
+    policy, policy_kwargs = hyperparams.get("policy", "MlpPolicy"), dict(hyperparams.get("policy_kwargs") or {})
+    if settings["normalize"] or settings["asymmetric_critic"]:
+        from train.normalize import Standardize, observation_statistics
+
+        mean, std = observation_statistics(int(hyperparams.get("frame_stack") or 1), settings["normalize_episodes"])
+        policy_kwargs["features_extractor_kwargs"] = {"mean": mean, "std": std}
+        policy_kwargs["features_extractor_class"] = Standardize
+    if settings["asymmetric_critic"]:
+        from train.critic import AsymmetricActorCriticPolicy, AsymmetricExtractor
+
+        policy, policy_kwargs["features_extractor_class"] = AsymmetricActorCriticPolicy, AsymmetricExtractor
+    model = model_class(algo, settings)(policy, env, seed=seed, device="cpu", verbose=0,
+                                        policy_kwargs=policy_kwargs or None, **kwargs)
     set_release_prior(model, algo, settings)
     return model
 
@@ -328,7 +360,7 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
         raise ValueError(f"steps must be >= 1, got {steps}")
     out.mkdir(parents=True, exist_ok=True)
     with ExitStack() as cleanup:  # the env's and the pool's processes end however the run ends
-        env = make_vec_env_for(hyperparams, seed, settings["n_workers"])
+        env = make_vec_env_for(hyperparams, seed, settings["n_workers"], env_wrappers(hyperparams, settings))
         cleanup.callback(env.close)
         checkpoint = latest_checkpoint(out)
         if checkpoint is None:
@@ -361,7 +393,11 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
             "settings": settings, "wall_s_this_session": wall_s,
             "env_steps_per_s": trained / max(wall_s - validation.eval_s, 1e-9),
             "rollout_fraction": (timer.rollout_s - validation.eval_in_rollouts_s) / max(wall_s - validation.eval_s, 1e-9),
-            "validation_eval_s": validation.eval_s, "best_success_rate": validation.best}
+            "validation_eval_s": validation.eval_s, "best_success_rate": validation.best,
+            # shares of this session's wall time: collecting rollouts, the learner's updates, validation
+            "time_shares": {"rollouts": (timer.rollout_s - validation.eval_in_rollouts_s) / max(wall_s, 1e-9),
+                            "learner": (wall_s - timer.rollout_s - (validation.eval_s - validation.eval_in_rollouts_s))
+                            / max(wall_s, 1e-9), "evaluation": validation.eval_s / max(wall_s, 1e-9)}}
     (out / INFO_FILE).write_text(json.dumps(info, indent=2) + "\n")
     return info
 

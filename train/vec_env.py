@@ -18,23 +18,23 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 from handover_gym.vector import BatchedVectorEnv
 
 
-def _make_wrapped_env(env_id: str, wrapper_path: str | None, env_kwargs: dict) -> gym.Env:
-    """``gym.make(env_id, **env_kwargs)`` wrapped in the class named by ``wrapper_path`` (a dotted
-    path, imported in the worker process), without the passive env checker."""
+def _make_wrapped_env(env_id: str, wrapper_paths: Sequence[str], env_kwargs: dict) -> gym.Env:
+    """``gym.make(env_id, **env_kwargs)`` wrapped in the classes named by ``wrapper_paths`` (dotted
+    paths, innermost first, imported in the worker process), without the passive env checker."""
     env = gym.make(env_id, disable_env_checker=True, **env_kwargs)
-    if wrapper_path:
-        module, _, name = wrapper_path.rpartition(".")
+    for path in wrapper_paths:
+        module, _, name = path.rpartition(".")
         env = getattr(__import__(module, fromlist=[name]), name)(env)
     return env
 
 
 class BatchedSB3VecEnv(VecEnv):
-    """``num_envs`` copies of ``env_id`` (each wrapped in ``wrapper_path``'s class, if given) on
+    """``num_envs`` copies of ``env_id`` (each wrapped in ``wrapper_paths``' classes, innermost first) on
     ``num_workers`` processes, each stepping a block of them."""
 
     def __init__(self, env_id: str, num_envs: int, num_workers: int | None = None, env_kwargs: dict | None = None,
-                 wrapper_path: str | None = None):
-        factory = partial(_make_wrapped_env, env_id, wrapper_path, dict(env_kwargs or {}))
+                 wrapper_paths: Sequence[str] = ()):
+        factory = partial(_make_wrapped_env, env_id, tuple(wrapper_paths), dict(env_kwargs or {}))
         self.batched = BatchedVectorEnv([factory] * num_envs, num_workers)
         super().__init__(num_envs, self.batched.single_observation_space, self.batched.single_action_space)
         self._actions: np.ndarray | None = None

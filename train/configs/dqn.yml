@@ -3,8 +3,10 @@
 handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
   n_envs: 8                 # 2 blocks of 4 (the batched vector env: this process and one worker)
-  n_timesteps: !!float 1.0e5
-  env_wrapper: train.wrappers.CollapseAfterRelease
+  n_timesteps: !!float 5.0e5  # the issue-19 budget per seed
+  env_wrapper:              # training only: the outcome on the release step, then the shaping (train.shaping)
+    - train.wrappers.CollapseAfterRelease
+    - train.shaping.PotentialShaping
   env_kwargs: {observation: features}
   frame_stack: 4
   buffer_size: 100000       # ~250 episodes; 124 floats x 2 per transition: ~100 MB checkpointed, fits
@@ -13,7 +15,7 @@ handover_gym/ShadowHandover-v1:
   train_freq: 1             # every vector step (8 transitions) ...
   gradient_steps: 2         # ... two gradient steps
   target_update_interval: 2000
-  gamma: 0.995
+  gamma: 1.0               # episodes always end: the undiscounted objective is exact (issue 19)
   learning_rate: !!float 5e-4
   # epsilon-greedy releases with p = eps / 2 per step: 0.025 per step at the start, 0.005 at the end
   exploration_initial_eps: 0.05
@@ -21,8 +23,9 @@ handover_gym/ShadowHandover-v1:
   exploration_fraction: 0.5
   policy_kwargs: {net_arch: [64, 64]}
 handover_train:
+  normalize: true          # frozen standardisation shipped in the agent (train.normalize)
   release_prior: 0.005       # unused by DQN (its exploration is epsilon's); kept for the schema
   release_q_offset: 0.3     # the greedy policy starts holding, but a few good releases can flip it
-  eval_freq: 10000
-  eval_episodes: 40
-  checkpoint_freq: 10000
+  eval_freq: 50000         # 10 selection points in 500k steps
+  eval_episodes: 200       # the whole validation suite: standard error ~0.03
+  checkpoint_freq: 50000

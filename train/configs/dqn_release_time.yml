@@ -4,8 +4,10 @@
 handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
   n_envs: 8                 # 2 blocks of 4 (the batched vector env: this process and one worker)
-  n_timesteps: !!float 1.0e5
-  env_wrapper: train.wrappers.CollapseAfterRelease
+  n_timesteps: !!float 5.0e5  # the issue-19 budget per seed
+  env_wrapper:              # training only: the outcome on the release step, then the shaping (train.shaping)
+    - train.wrappers.CollapseAfterRelease
+    - train.shaping.PotentialShaping
   env_kwargs: {observation: features}
   frame_stack: 4
   buffer_size: 100000
@@ -14,15 +16,18 @@ handover_gym/ShadowHandover-v1:
   train_freq: 1
   gradient_steps: 2
   target_update_interval: 2000
-  gamma: 0.995
+  n_steps: 8                # n-step returns (SB3 >= 2.7's NStepReplayBuffer): 80 ms of credit per update; the
+                            # behaviour differs from the greedy policy only at the one exploratory release
+  gamma: 1.0               # episodes always end: the undiscounted objective is exact (issue 19)
   learning_rate: !!float 5e-4
   exploration_initial_eps: 0.0   # no epsilon-greedy: the one exploratory release per episode
   exploration_final_eps: 0.0
   policy_kwargs: {net_arch: [64, 64]}
 handover_train:
+  normalize: true          # frozen standardisation shipped in the agent (train.normalize)
   exploration: release-time
-  release_time_max_step: 800  # T ~ U[0, 8 s): the validation pulls start at 0.6-10.6 s (median 3.9)
+  release_time_max_step: 1500  # T ~ U[0, 15 s): the whole episode (validation episodes last 3.2-14.4 s, pulls start 0.6-10.6 s)
   release_q_offset: 0.3
-  eval_freq: 10000
-  eval_episodes: 40
-  checkpoint_freq: 10000
+  eval_freq: 50000         # 10 selection points in 500k steps
+  eval_episodes: 200       # the whole validation suite: standard error ~0.03
+  checkpoint_freq: 50000

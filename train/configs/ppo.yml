@@ -3,21 +3,25 @@
 handover_gym/ShadowHandover-v1:
   policy: MlpPolicy
   n_envs: 8               # 2 blocks of 4 (the batched vector env: this process and one worker)
-  n_timesteps: !!float 1.0e5
-  env_wrapper: train.wrappers.CollapseAfterRelease
+  n_timesteps: !!float 5.0e5  # the issue-19 budget per seed
+  env_wrapper:              # training only: the outcome on the release step, then the shaping (train.shaping)
+    - train.wrappers.CollapseAfterRelease
+    - train.shaping.PotentialShaping
   env_kwargs: {observation: features}
   frame_stack: 4          # 4 windows (40 ms apart): how the load evolves over the last 0.08 s
   n_steps: 256            # x 8 envs = 2048 steps (~6 episodes) per update
   batch_size: 256
   n_epochs: 10
-  gamma: 0.995            # horizon ~200 steps = 2 s, the pull's patience
+  gamma: 1.0               # episodes always end: the undiscounted objective is exact (issue 19)
   gae_lambda: 0.95
   learning_rate: !!float 3e-4
   ent_coef: 0.01          # keeps p(release) from collapsing to 0 before a pull's reward is seen
   policy_kwargs: {net_arch: [64, 64]}
 # read by train/train.py only (rl-zoo3 reads the env id's entry); see its module docstring
 handover_train:
-  release_prior: 0.02     # ~1 release per 50 steps (0.005 never released on v1: its pilot)
-  eval_freq: 10000
-  eval_episodes: 40
-  checkpoint_freq: 10000
+  asymmetric_critic: true  # the critic also sees info["receiver_can_carry"], the actor does not (train.critic)
+  normalize: true          # frozen standardisation shipped in the agent (train.normalize)
+  release_prior: 0.002    # survives to the median pull onset (~400 steps) with P = 0.45; 0.02 with P = 3e-4
+  eval_freq: 50000         # 10 selection points in 500k steps
+  eval_episodes: 200       # the whole validation suite: standard error ~0.03
+  checkpoint_freq: 50000

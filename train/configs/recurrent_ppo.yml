@@ -4,20 +4,23 @@
 handover_gym/ShadowHandover-v1:
   policy: MlpLstmPolicy
   n_envs: 8               # 2 blocks of 4 (the batched vector env: this process and one worker)
-  n_timesteps: !!float 1.0e5
-  env_wrapper: train.wrappers.CollapseAfterRelease
+  n_timesteps: !!float 5.0e5  # the issue-19 budget per seed
+  env_wrapper:              # training only: the outcome on the release step, then the shaping (train.shaping)
+    - train.wrappers.CollapseAfterRelease
+    - train.shaping.PotentialShaping
   env_kwargs: {observation: features}
   n_steps: 256            # x 8 envs = 2048 steps per update
   batch_size: 256
   n_epochs: 5
-  gamma: 0.995
+  gamma: 1.0               # episodes always end: the undiscounted objective is exact (issue 19)
   gae_lambda: 0.95
   learning_rate: !!float 3e-4
   ent_coef: 0.01          # as PPO's: keeps p(release) from collapsing before a pull's reward is seen
   policy_kwargs: {net_arch: [64], lstm_hidden_size: 32}
 # read by train/train.py only (rl-zoo3 reads the env id's entry); see its module docstring
 handover_train:
-  release_prior: 0.02     # as PPO's (0.005 never released in 60k steps on v0)
-  eval_freq: 10000
-  eval_episodes: 40
-  checkpoint_freq: 10000
+  normalize: true          # frozen standardisation shipped in the agent (train.normalize)
+  release_prior: 0.002    # survives to the median pull onset (~400 steps) with P = 0.45; 0.02 with P = 3e-4
+  eval_freq: 50000         # 10 selection points in 500k steps
+  eval_episodes: 200       # the whole validation suite: standard error ~0.03
+  checkpoint_freq: 50000

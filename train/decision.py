@@ -1,0 +1,95 @@
+"""The decision rule of a trained agent, chosen on ``validation`` only: release when its score exceeds a threshold.
+
+Playing a stopping policy by its argmax throws away what it knows: a good stochastic stopping
+policy releases with a small probability per step inside the window, and its argmax never
+releases (issue 19).  As the classifier's threshold is (``train.classifier``), the agent's is chosen
+on validation: release when ``AgentPolicy.release_score`` -- tau on pi(release) for PPO and
+RecurrentPPO, kappa on Q(release) - Q(hold) for DQN -- exceeds it.
+
+* **Candidates**: the argmax's own threshold (``ARGMAX``: 0.5 on a probability, 0 on a Q-gap)
+  and ``QUANTILES`` of the per-episode peak score over the validation episodes' never-release
+  rollouts: a threshold between two episodes' peaks changes whether one of them releases at all.
+* **Selection by replay** (``train.classifier.replay_rules``, the classifier's): until it releases
+  the policy holds, so its scores up to any release are those of its never-release rollout; each
+  candidate's release step per episode follows, and each distinct (episode, step) is played once.
+* **Choice**: the highest validation success; ties to fewer false releases, then to the higher
+  threshold (the more cautious rule).
+* **File**: ``<agent>.decision.json`` beside the agent's zip (``best.zip`` -> ``best.decision.json``);
+  ``train.agents.make_agent`` plays the agent with it.
+
+    python -m train.decision --algo dqn --agent runs/dqn/seed-0/best.zip --episodes 200
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from handover_gym.env import ShadowHandoverEnv
+from train.agents import SB3_ALGOS, AgentPolicy, load_model
+from train.classifier import first_release, replay_rules, score_trace
+from train.selection import SELECTION_SEED, validation_scenarios
+
+ARGMAX = {"ppo": 0.5, "recurrent-ppo": 0.5, "dqn": 0.0}  # argmax releases when pi > 1/2, or Q-gap > 0
+RULES = {"ppo": "pi(release) > tau", "recurrent-ppo": "pi(release) > tau", "dqn": "Q(release) - Q(hold) > kappa"}
+QUANTILES = np.linspace(0.05, 0.95, 10)  # ten candidates: ~10 replays per episode on top of the rollout
+DEFAULT_EPISODES = 200  # the issue's selection slice: standard error of a success rate ~0.03
+
+
+def decision_path(agent: Path | str) -> Path:
+    return Path(agent).with_suffix(".decision.json")
+
+
+def read_threshold(agent: Path | str) -> float | None:
+    """The chosen threshold of the agent's decision file, None (the argmax) without one."""
+    path = decision_path(agent)
+    return float(json.loads(path.read_text())["threshold"]) if path.exists() else None
+
+
+def candidates(algo: str, traces: list[np.ndarray]) -> list[float]:
+    peaks = np.array([trace.max() for trace in traces if len(trace)])
+    return sorted({ARGMAX[algo], *(float(q) for q in np.quantile(peaks, QUANTILES))})
+
+
+def choose_threshold(algo: str, agent: Path | str, episodes: int = DEFAULT_EPISODES) -> dict:
+    """Choose the agent's threshold on the first ``episodes`` validation episodes and write its
+    decision file; returns what the file holds."""
+    if algo not in SB3_ALGOS:
+        raise ValueError(f"algo must be one of {SB3_ALGOS}, got {algo!r}")
+    import torch
+
+    torch.set_num_threads(1)  # one policy, one observation at a time (train.agents.make_agent)
+    started = time.perf_counter()
+    policy = AgentPolicy(load_model(algo, agent), algo)
+    scenarios = validation_scenarios(episodes=episodes)
+    env = ShadowHandoverEnv()
+    traces = [score_trace(env, policy.reset, policy.release_score, s, SELECTION_SEED + i)
+              for i, s in enumerate(scenarios)]
+    thresholds = candidates(algo, traces)
+    scores = replay_rules(env, scenarios, traces, thresholds, lambda trace, t: first_release(trace, t, 1))
+    env.close()
+    best = max(thresholds, key=lambda t: (scores[t]["success_rate"], -scores[t]["false_release_rate"], t))
+    decision = {"algo": algo, "rule": RULES[algo], "threshold": best, "validation_episodes": episodes,
+                "validation": scores[best], "argmax": {"threshold": ARGMAX[algo], **scores[ARGMAX[algo]]},
+                "candidates": {str(t): scores[t] for t in thresholds}, "wall_s": time.perf_counter() - started}
+    decision_path(agent).write_text(json.dumps(decision, indent=1) + "\n")
+    return decision
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="choose an agent's release threshold on validation")
+    parser.add_argument("--algo", required=True, choices=SB3_ALGOS)
+    parser.add_argument("--agent", type=Path, required=True, help="the agent's zip (e.g. runs/dqn/seed-0/best.zip)")
+    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES)
+    args = parser.parse_args(argv)
+    decision = choose_threshold(args.algo, args.agent, args.episodes)
+    print(json.dumps({k: decision[k] for k in ("rule", "threshold", "validation", "argmax")}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

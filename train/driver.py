@@ -1,0 +1,312 @@
+"""The issue-19 training budget in one resumable command: seeds x algorithms, thresholds, export, report, ablation.
+
+    python -m train.driver train --algos ppo,dqn,recurrent-ppo --seeds 0,1,2,3,4 --steps 500000 --out runs/i19 --background
+    python -m train.driver decide --out runs/i19 [--episodes 200]
+    python -m train.driver export --out runs/i19 --algos ppo,dqn,recurrent-ppo [--agents-dir train/agents]
+    python -m train.driver report --out runs/i19 --reference gmm-bayes=0.40 --reference never=0.27 ...
+    python -m train.driver ablation --algo dqn --seed 0 --steps 500000 --out runs/i19-ablation --background
+
+* ``train``: every (algorithm, seed) one after the other (one run at a time: each run's vector env
+  and validation pool use the cores) into ``OUT/<algo>/seed-S`` with ``train.train.train`` and the
+  algorithm's ``CONFIGS`` file, 200 validation episodes at each selection point on the run's pool.
+  Restarted with the same arguments it skips the finished runs and resumes the others from their
+  last checkpoint.  ``--background`` detaches the same command (log ``OUT/driver.log``, pid
+  ``OUT/driver.pid``).  Each training session appends its figures to ``OUT/sessions.jsonl``: wall
+  time, env steps/s and the shares of its time in rollouts, learner and evaluation.
+* ``decide``: each run's ``best.zip`` gets its decision threshold chosen on validation
+  (``train.decision``), skipped where its decision file is newer than the zip.
+* ``export``: per algorithm, the seed whose decided validation success is highest (ties: fewer
+  false releases) is copied to ``train/agents/<algo>.zip`` with its ``.decision.json``: the shipped
+  agent the harness plays by name.
+* ``report``: ``OUT/report.md`` / ``.json``: per algorithm the seeds' decided validation success,
+  rliable's IQM with its 95 % interval, the runs' time figures; ``OUT/learning_curves.png``
+  (``train.curves``) with the ``--reference`` lines (validation figures of GMM-Bayes, the
+  classifier, ``never``: ``handover eval --suite validation``, since ``train`` does not import the
+  baselines).
+* ``ablation``: the algorithm's config with each of issue 19's items 1-3 removed in turn
+  (``ABLATIONS``), one seed each, trained and decided like the full set-up; item 4 (the decision
+  rule) is the full run's argmax against its threshold.  ``OUT/ablation.md`` / ``.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+if __package__ in (None, ""):  # run as a script: python train/driver.py
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from train import ENV_ID
+from train.agents import SB3_ALGOS
+from train.train import BEST_FILE, CONFIG_DIR, INFO_FILE, TRAIN_SECTION, parse_seeds, train
+
+CONFIGS = {"ppo": CONFIG_DIR / "ppo.yml", "dqn": CONFIG_DIR / "dqn_release_time.yml",
+           "recurrent-ppo": CONFIG_DIR / "recurrent_ppo.yml"}
+SESSIONS, LOG, PID = "sessions.jsonl", "driver.log", "driver.pid"
+
+
+def _without_objective(env: dict, settings: dict, algo: str) -> None:  # item 1
+    env["gamma"] = 0.995
+    settings["normalize"] = False
+
+
+def _without_shaping(env: dict, settings: dict, algo: str) -> None:  # item 2
+    env["env_wrapper"] = "train.wrappers.CollapseAfterRelease"
+    settings["asymmetric_critic"] = False
+
+
+def _without_exploration(env: dict, settings: dict, algo: str) -> None:  # item 3: the v1 set-up's exploration
+    if algo == "dqn":
+        settings["release_time_max_step"] = 800
+        env.pop("n_steps", None)
+    else:
+        settings["release_prior"] = 0.02
+
+
+ABLATIONS = {"full": None, "no-objective": _without_objective, "no-shaping": _without_shaping,
+             "no-exploration": _without_exploration}
+
+
+def _algos(text: str) -> list[str]:
+    algos = [a for a in text.split(",") if a]
+    bad = sorted(set(algos) - set(SB3_ALGOS))
+    if bad or not algos:
+        raise ValueError(f"algos must be comma-separated names of {SB3_ALGOS}, got {text!r}")
+    return algos
+
+
+def _finished(run: Path, steps: int) -> bool:
+    return (run / INFO_FILE).exists() and json.loads((run / INFO_FILE).read_text())["steps"] >= steps
+
+
+def train_runs(out: Path, runs: list[tuple[str, int, Path, Path]], steps: int) -> list[dict]:
+    """Train (or resume, or skip when finished) each ``(algo, seed, run dir, config)``; each session's
+    figures appended to ``OUT/sessions.jsonl``."""
+    done = []
+    for algo, seed, run, config in runs:
+        if _finished(run, steps):
+            continue
+        info = train(algo, seed, steps, run, config)
+        record = {"run": str(run.relative_to(out)), "algo": algo, "seed": seed, "steps": info["steps"],
+                  "wall_s": info["wall_s_this_session"], "env_steps_per_s": info["env_steps_per_s"],
+                  "time_shares": info["time_shares"], "best_success_rate": info["best_success_rate"]}
+        with (out / SESSIONS).open("a") as f:
+            f.write(json.dumps(record) + "\n")
+        done.append(record)
+    return done
+
+
+def seed_dirs(out: Path, algo: str) -> list[Path]:
+    return sorted((out / algo).glob("seed-*"), key=lambda p: int(p.name.split("-")[1]))
+
+
+def decide(out: Path, episodes: int) -> dict:
+    """Each run's threshold (``train.decision``) where it has none yet: ``{run: decision}``."""
+    from train.decision import choose_threshold, decision_path
+
+    chosen = {}
+    for algo in SB3_ALGOS:
+        for run in seed_dirs(out, algo):
+            best = run / BEST_FILE
+            decision = decision_path(best)  # chosen anew when a resumed run has replaced best.zip since
+            if best.exists() and (not decision.exists() or decision.stat().st_mtime < best.stat().st_mtime):
+                chosen[str(run)] = choose_threshold(algo, best, episodes)
+    return chosen
+
+
+def decided(run: Path) -> dict | None:
+    from train.decision import decision_path
+
+    path = decision_path(run / BEST_FILE)
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def export(out: Path, algos: list[str], agents_dir: Path) -> dict:
+    """Per algorithm, the decided seed of best validation success copied as the shipped agent."""
+    from train.decision import decision_path
+
+    exported = {}
+    for algo in algos:
+        scored = [(d["validation"]["success_rate"], -d["validation"]["false_release_rate"], run)
+                  for run in seed_dirs(out, algo) if (d := decided(run))]
+        if not scored:
+            raise ValueError(f"{out / algo}: no run with a decision file (run `decide` first)")
+        success, _, run = max(scored, key=lambda s: s[:2])
+        agents_dir.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(run / BEST_FILE, agents_dir / f"{algo}.zip")
+        shutil.copyfile(decision_path(run / BEST_FILE), decision_path(agents_dir / f"{algo}.zip"))
+        exported[algo] = {"run": str(run), "validation_success": success}
+    return exported
+
+
+def _sessions(out: Path) -> list[dict]:
+    from train.selection import read_log
+
+    return read_log(out / SESSIONS)
+
+
+def _time_figures(records: list[dict]) -> dict:
+    """A run's figures summed over its sessions (shares weighted by each session's wall time)."""
+    wall = sum(r["wall_s"] for r in records)
+    shares = {k: sum(r["time_shares"][k] * r["wall_s"] for r in records) / max(wall, 1e-9)
+              for k in ("rollouts", "learner", "evaluation")}
+    return {"wall_s": wall, "env_steps_per_s": float(np.mean([r["env_steps_per_s"] for r in records])),
+            "time_shares": shares}
+
+
+def report(out: Path, references: dict[str, float]) -> dict:
+    """``OUT/report.md`` / ``.json`` and ``OUT/learning_curves.png`` (module docstring)."""
+    from train.curves import iqm_intervals, plot_learning_curves
+
+    sessions = _sessions(out)
+    algos = [a for a in SB3_ALGOS if seed_dirs(out, a)]
+    result, scores = {"references": references, "algos": {}}, {}
+    for algo in algos:
+        runs = {}
+        for run in seed_dirs(out, algo):
+            decision = decided(run)
+            records = [r for r in sessions if r["run"] == str(run.relative_to(out))]
+            runs[run.name] = {"decided_success": decision and decision["validation"]["success_rate"],
+                              "threshold": decision and decision["threshold"],
+                              "argmax_success": decision and decision["argmax"]["success_rate"],
+                              **(_time_figures(records) if records else {})}
+        result["algos"][algo] = {"runs": runs}
+        values = [r["decided_success"] for r in runs.values() if r["decided_success"] is not None]
+        if values:
+            scores[algo] = np.asarray(values)
+    for algo, iqm in (iqm_intervals(scores) if scores else {}).items():
+        result["algos"][algo]["iqm"] = iqm
+    plot_learning_curves({algo: out / algo for algo in algos}, out / "learning_curves.png", references)
+    lines = ["| algorithm | seeds decided | IQM validation success [95 % CI] | per seed | mean env steps/s |",
+             "| --- | --- | --- | --- | --- |"]
+    for algo in algos:
+        entry = result["algos"][algo]
+        iqm = entry.get("iqm")
+        speeds = [r["env_steps_per_s"] for r in entry["runs"].values() if "env_steps_per_s" in r]
+        interval = f"{iqm['iqm']:.3f} [{iqm['ci95'][0]:.3f}, {iqm['ci95'][1]:.3f}]" if iqm else "-"
+        per_seed = ", ".join(f"{r['decided_success']:.3f}" for r in entry["runs"].values()
+                             if r["decided_success"] is not None)
+        speed = f"{np.mean(speeds):.0f}" if speeds else "-"
+        lines.append(f"| {algo} | {iqm['runs'] if iqm else 0} | {interval} | {per_seed} | {speed} |")
+    lines += [""] + [f"- reference {name}: {value:.3f}" for name, value in references.items()]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    (out / "report.json").write_text(json.dumps(result, indent=1) + "\n")
+    return result
+
+
+def ablation_configs(algo: str, out: Path) -> dict[str, Path]:
+    """``{variant: config path}``: the algorithm's config, and each ``ABLATIONS`` item removed."""
+    configs = {}
+    for variant, remove in ABLATIONS.items():
+        data = yaml.safe_load(CONFIGS[algo].read_text())
+        if remove is not None:
+            remove(data[ENV_ID], data.setdefault(TRAIN_SECTION, {}), algo)
+        path = out / "configs" / f"{variant}.yml"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(yaml.safe_dump(data))
+        configs[variant] = path
+    return configs
+
+
+def ablation(algo: str, seed: int, steps: int, out: Path, episodes: int) -> dict:
+    """Train and decide every variant (``OUT/<variant>/<algo>/seed-S``); ``OUT/ablation.md`` / ``.json``."""
+    rows = {}
+    for variant, config in ablation_configs(algo, out).items():
+        root = out / variant
+        run = root / algo / f"seed-{seed}"
+        root.mkdir(parents=True, exist_ok=True)
+        train_runs(root, [(algo, seed, run, config)], steps)
+        decide(root, episodes)
+        decision = decided(run)
+        rows[variant] = decision["validation"]["success_rate"]
+        if variant == "full":
+            rows["no-decision-rule"] = decision["argmax"]["success_rate"]
+    lines = ["| variant | validation success (decided; no-decision-rule: argmax) | change from full |",
+             "| --- | --- | --- |"]
+    lines += [f"| {v} | {s:.3f} | {s - rows['full']:+.3f} |" for v, s in rows.items()]
+    (out / "ablation.md").write_text("\n".join(lines) + "\n")
+    (out / "ablation.json").write_text(json.dumps({"algo": algo, "seed": seed, "steps": steps, "success": rows},
+                                                  indent=1) + "\n")
+    return rows
+
+
+def _references(items: list[str]) -> dict[str, float]:
+    references = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            references[name] = float(value)
+        except ValueError:
+            raise ValueError(f"--reference must be NAME=VALUE (a validation success), got {item!r}") from None
+        if not sep or not name:
+            raise ValueError(f"--reference must be NAME=VALUE (a validation success), got {item!r}")
+    return references
+
+
+def _background(argv: list[str], out: Path) -> int:
+    """The same command, without ``--background``, detached; its pid in ``OUT/driver.pid``."""
+    out.mkdir(parents=True, exist_ok=True)
+    command = [sys.executable, "-m", "train.driver", *(a for a in argv if a != "--background")]
+    with (out / LOG).open("a") as log:
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                   cwd=Path(__file__).resolve().parents[1])
+    (out / PID).write_text(f"{process.pid}\n")
+    return process.pid
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in ("train", "ablation"):
+        p = sub.add_parser(name)
+        p.add_argument("--seeds" if name == "train" else "--seed", required=True)
+        p.add_argument("--steps", type=int, required=True)
+        p.add_argument("--out", type=Path, required=True)
+        p.add_argument("--background", action="store_true", help="detach; log in OUT/driver.log")
+        p.add_argument("--algos" if name == "train" else "--algo", required=True)
+        if name == "ablation":
+            p.add_argument("--episodes", type=int, default=200, help="validation episodes of each threshold choice")
+    p = sub.add_parser("decide")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--episodes", type=int, default=200)
+    p = sub.add_parser("export")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--algos", default=",".join(SB3_ALGOS))
+    p.add_argument("--agents-dir", type=Path, default=Path(__file__).resolve().parent / "agents")
+    p = sub.add_parser("report")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--reference", action="append", default=[], help="NAME=VALUE: a validation success line")
+    args = parser.parse_args(argv)
+    try:
+        if getattr(args, "background", False):
+            result = {"background_pid": _background(argv, args.out), "log": str(args.out / LOG)}
+        elif args.command == "train":
+            algos, seeds = _algos(args.algos), parse_seeds(args.seeds)
+            args.out.mkdir(parents=True, exist_ok=True)
+            result = train_runs(args.out, [(a, s, args.out / a / f"seed-{s}", CONFIGS[a]) for a in algos for s in seeds],
+                                args.steps)
+        elif args.command == "ablation":
+            result = ablation(_algos(args.algo)[0], int(args.seed), args.steps, args.out, args.episodes)
+        elif args.command == "decide":
+            result = decide(args.out, args.episodes)
+        elif args.command == "export":
+            result = export(args.out, _algos(args.algos), args.agents_dir)
+        else:
+            result = report(args.out, _references(args.reference))
+    except ValueError as err:
+        print(f"train.driver: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps(result, indent=1, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
