@@ -219,3 +219,22 @@ def test_ablation_removes_each_item_in_turn(tmp_path):
         changed = {k for k in full[ENV_ID] if data[ENV_ID].get(k) != full[ENV_ID][k]}
         changed |= {k for k in full["handover_train"] if data["handover_train"].get(k) != full["handover_train"][k]}
         assert len(changed) <= 2, (variant, changed)
+
+
+def test_recurrent_release_score_carries_the_lstm_state_as_predict_does(tmp_path):
+    """tau = 1/2 on pi(release) is the argmax: the thresholded RecurrentPPO plays predict's actions
+    over an episode.  Kills: a release_score that does not carry the LSTM state from step to step."""
+    from train.agents import AgentPolicy, load_model
+
+    train("recurrent-ppo", 0, 200, tmp_path / "run", tiny_config("recurrent-ppo", tmp_path, normalize_episodes=1))
+    model = load_model("recurrent-ppo", tmp_path / "run" / "final.zip")
+    observations = episode_observations(40)
+    argmax = AgentPolicy(model, "argmax")
+    scores = AgentPolicy(model, "scores")
+    probabilities = [scores.release_score(o) for o in observations]
+    with torch.no_grad():  # the decision boundary to the middle of these states, so that both actions occur
+        model.policy.action_net.bias[1] -= float(np.log(np.median(probabilities) / (1 - np.median(probabilities))))
+    thresholded = AgentPolicy(model, "tau", threshold=0.5)
+    actions = [argmax.act(o) for o in observations]
+    assert 0 < sum(actions) < len(actions)
+    assert [thresholded.act(o) for o in observations] == actions
