@@ -204,6 +204,9 @@ def test_driver_trains_skips_finished_runs_exports_and_reports(tmp_path, monkeyp
     assert result["algos"]["ppo"]["iqm"]["runs"] == 2
     assert (out / "learning_curves.png").stat().st_size > 1000 and "| ppo | 2 |" in (out / "report.md").read_text()
     assert driver.main(["report", "--out", str(out), "--reference", "never"]) == 2  # NAME=VALUE required
+    bad = tmp_path / "bad"  # a bad value fails in the foreground, before anything is started
+    assert driver.main(["train", "--algos", "sac", "--seeds", "0", "--steps", "9", "--out", str(bad), "--background"]) == 2
+    assert not bad.exists()
 
 
 def test_ablation_removes_each_item_in_turn(tmp_path):

@@ -286,6 +286,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reference", action="append", default=[], help="NAME=VALUE: a validation success line")
     args = parser.parse_args(argv)
     try:
+        if args.command == "train":  # checked before a background start, so that a bad value fails here
+            _algos(args.algos)
+            parse_seeds(args.seeds)
+        elif args.command == "ablation":
+            _algos(args.algo)
         if getattr(args, "background", False):
             result = {"background_pid": _background(argv, args.out), "log": str(args.out / LOG)}
         elif args.command == "train":
