@@ -17,5 +17,8 @@ from gymnasium.envs.registration import register
 
 # No passive env checker: it is left broken by a first reset that raises (a user's bad scenario);
 # the tests run Gymnasium's check_env on the env instead.
+# v1 is kept, unchanged, to reproduce its results; v2 (issue 18) is the default everywhere.
 register(id="handover_gym/ShadowHandover-v1", entry_point="handover_gym.env:ShadowHandoverEnv",
-         disable_env_checker=True)
+         kwargs={"version": 1}, disable_env_checker=True)
+register(id="handover_gym/ShadowHandover-v2", entry_point="handover_gym.env:ShadowHandoverEnv",
+         kwargs={"version": 2}, disable_env_checker=True)

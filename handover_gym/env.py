@@ -1,8 +1,9 @@
-"""``handover_gym/ShadowHandover-v1``: when should the robot hand let go?"""
+"""``handover_gym/ShadowHandover-v2`` (and ``-v1``): when should the robot hand let go?"""
 
 from __future__ import annotations
 
 import os
+import dataclasses
 import sys
 from dataclasses import asdict, dataclass, fields
 
@@ -17,7 +18,9 @@ from handover_gym.grasp import GraspBank
 from handover_gym.objects import ObjectSpec
 from handover_gym.observations import DEFAULT_WINDOW, ObservationBuilder, observation_shape
 from handover_gym.outcome import FORCE_LIMIT_N, OutcomeTracker
-from handover_gym.scenarios import NOISE_SCALE_RANGE, PATIENCE_S, SamplerRanges, Scenario, check_number, sample
+from handover_gym.person import Person, PersonV2
+from handover_gym.scenarios import (NOISE_SCALE_RANGE, PATIENCE_S, SAMPLER_V2, SamplerRanges, Scenario, check_number,
+                                    sample)
 from handover_gym.sensing import FORCE_SOURCES, BioTacForceSource, make_force_source
 from handover_gym.session import CONTROLLERS, GraspSession
 from handover_gym.world import PhysicsInstability
@@ -26,6 +29,22 @@ _PLAIN_ACTION_TYPES = (int, np.int64, np.int32)
 RESET_OPTION_KEYS = ("scenario",)
 MAX_RENDER_PIXELS = 4096  # a 4K frame (renders with EGL); a typo such as 48000 fails here, not deep in GL
 DEFAULT_CAMERA = {"distance": 0.42, "azimuth": 145.0, "elevation": -20.0, "lookat": np.array([0.03, -0.08, 0.43])}
+
+
+@dataclass(frozen=True)
+class WorldVersion:
+    """What a version of the env fixes (see Version History): the person's model, the default
+    training distribution, and the BioTac model's settings beyond the scenario's noise and drift."""
+
+    person_model: type[Person]
+    sampler: SamplerRanges
+    biotac: dict = dataclasses.field(default_factory=dict)  # extra ``BioTacParams`` fields
+
+
+# The version table: ``ShadowHandover-vN`` is ``ShadowHandoverEnv(version=N)``; a version, once
+# released, is never changed (a test pins a v1 episode bit for bit).
+VERSIONS = {1: WorldVersion(Person, SamplerRanges()), 2: WorldVersion(PersonV2, SAMPLER_V2)}
+LATEST_VERSION = 2
 
 
 REWARD_RANGE = (-100.0, 100.0)  # any sensible scale; finite, so that returns stay numbers
@@ -50,10 +69,12 @@ class RewardSpec:
             check_number(f"reward.{f.name}", getattr(self, f.name), *REWARD_RANGE)
 
 
-def _spec_from(kind, value, name: str):
-    """A dataclass spec from an instance, a dict of its fields (unknown keys rejected) or None."""
+def _spec_from(kind, value, name: str, default=None):
+    """A dataclass spec from an instance, a dict of its fields (unknown keys rejected; the others
+    from ``default``, ``kind()`` unless given) or None (``default``)."""
+    default = kind() if default is None else default
     if value is None:
-        return kind()
+        return default
     if isinstance(value, kind):
         return value
     if isinstance(value, dict):
@@ -62,7 +83,7 @@ def _spec_from(kind, value, name: str):
         if unknown:
             raise ValueError(f"{name}: unknown key(s) {unknown}; allowed keys are {allowed}")
         try:
-            return kind(**value)
+            return dataclasses.replace(default, **value)
         except ValueError as err:
             raise ValueError(f"{name}: {err}") from None
     raise ValueError(f"{name} must be a {kind.__name__}, a dict of its fields or None, got {type(value).__name__}")
@@ -142,13 +163,14 @@ class ShadowHandoverEnv(gym.Env):
 
     | kwarg | default | meaning |
     | --- | --- | --- |
+    | ``version`` | 2 | the world's version (``VERSIONS``; the registered ``-v1`` passes 1) |
     | ``object`` | None | an ``ObjectSpec`` (or dict) used by every sampled scenario |
     | ``observation`` | "features" | ``features``, ``forces`` or ``raw`` |
     | ``window`` | 5 | samples in the observation window (0.05 s, the paper's Δt) |
     | ``controller`` | "effort" | ``effort`` (the paper's) or ``position`` (its comparator) |
     | ``force_source`` | "biotac" | ``biotac`` or ``oracle`` (true contact forces) |
     | ``noise_scale`` | 1.0 | multiplies each scenario's sensor noise and drift |
-    | ``sampler`` | None | ``SamplerRanges`` (or dict) of the training distribution |
+    | ``sampler`` | None | ``SamplerRanges`` (or dict of the fields that differ from the version's, ``SAMPLER_V2`` in v2) |
     | ``reward`` | None | ``RewardSpec`` (or dict) |
     | ``patience_s`` | 2.0 | how long a pull waits for the release before it is missed |
     | ``force_limit_N`` | 10.0 | fingertip force beyond which the episode ends as ``over_force`` |
@@ -168,6 +190,16 @@ class ShadowHandoverEnv(gym.Env):
 
     ## Version History
 
+    * v2 (issue 18): the receiver pulls as people pull (``person.PersonV2``): the arm regulates the
+      pull's force, so a pull's ``magnitude`` is the force it applies against a firm hold, and
+      retracts at a hand's speed once the object comes free; the grip tracks the load it carries
+      with the receiver's margin over slip (the event's new ``grip_margin``), never below the grip
+      built over ``grip_time`` for the object's weight, up to the person's maximum
+      (``grip_capacity``, now N); ``receiver_can_carry`` when the grip's vertical axis holds the
+      weight.  The default sampler is ``scenarios.SAMPLER_V2`` (grip 12-20 N, margin 10-40 %, pulls
+      1.5-6 N over 0.2-1.0 s) and the paper's protocol pulls as a decided person does (3-6 N over
+      0.15-0.3 s, ``scenarios.PAPER_RECEIVER``).  The observation, action, rewards and outcome
+      rules are v1's.
     * v1: the receiver's grip builds over a grip time up to a capacity, and beyond it the object
       slips (frictional pad, ``person``); a release before the person can carry the object drops
       it (``drop_cause`` ``released_early``; ``grasp_failed`` without a release); the unintended
@@ -180,10 +212,12 @@ class ShadowHandoverEnv(gym.Env):
 
     metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 25}
 
-    def __init__(self, object=None, observation: str = "features", window: int = DEFAULT_WINDOW,
+    def __init__(self, object=None, version: int = LATEST_VERSION, observation: str = "features", window: int = DEFAULT_WINDOW,
                  controller: str = "effort", force_source: str = "biotac", noise_scale: float = 1.0,
                  sampler=None, reward=None, patience_s: float = PATIENCE_S, force_limit_N: float = FORCE_LIMIT_N,
                  grasp_bank_size: int = 4, render_mode: str | None = None, width: int = 480, height: int = 480):
+        if isinstance(version, bool) or version not in VERSIONS:
+            raise ValueError(f"version must be one of {list(VERSIONS)}, got {version!r}")
         if controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         if force_source not in FORCE_SOURCES:
@@ -208,7 +242,8 @@ class ShadowHandoverEnv(gym.Env):
         self.observation_mode, self.window = observation, window
         self.controller_name, self.force_source_name = controller, force_source
         self.noise_scale, self.patience_s, self.force_limit_N = float(noise_scale), float(patience_s), float(force_limit_N)
-        self.sampler = _spec_from(SamplerRanges, sampler, "sampler")
+        self.version, self._world_version = version, VERSIONS[version]
+        self.sampler = _spec_from(SamplerRanges, sampler, "sampler", self._world_version.sampler)
         self.reward_spec = _spec_from(RewardSpec, reward, "reward")
         self.observations = ObservationBuilder(observation, window)
         self.observation_space = spaces.Box(-np.inf, np.inf, observation_shape(observation, window), np.float32)
@@ -354,7 +389,8 @@ class ShadowHandoverEnv(gym.Env):
 
     def _session_for(self, obj: ObjectSpec) -> GraspSession:
         return self._sessions.get_or_build(
-            obj, lambda: GraspSession(obj, controller=self.controller_name, force_source="oracle"))
+            obj, lambda: GraspSession(obj, controller=self.controller_name, force_source="oracle",
+                                      person_model=self._world_version.person_model))
 
     def _force_source_for(self, scenario: Scenario):
         """The env's force source with the scenario's sensor noise and drift (times ``noise_scale``).
@@ -364,7 +400,8 @@ class ShadowHandoverEnv(gym.Env):
         made.  The session is built with the oracle only because it needs some source before its
         first reset; no episode ever runs on it."""
         params = BioTacParams(noise_scale=scenario.sensor.noise_scale * self.noise_scale,
-                              drift_scale=scenario.sensor.drift_scale * self.noise_scale)
+                              drift_scale=scenario.sensor.drift_scale * self.noise_scale,
+                              **self._world_version.biotac)
         return make_force_source(self.force_source_name, params)
 
     def _sample(self, estimate) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:

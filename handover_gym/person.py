@@ -1,5 +1,9 @@
 """The person (receiver): turns perturbation events into forces and motions on the object.
 
+Two receivers, one per version of the env: ``Person`` is v1's (below), ``PersonV2`` v2's (issue 18:
+the arm regulates the pull's force and retracts at a hand's speed, the grip tracks the load with a
+margin over slip; its docstring).  Pushes, twists and the slip-out of a lost grip are shared.
+
 - **Pushes and twists** come from a person who is not holding the object: a force (push, lateral,
   up, down) or a torque (rotate cw/ccw) applied at the object's centre of mass through
   ``xfrc_applied``.  A person pushes with the impedance of an arm, not with a force source: the
@@ -158,6 +162,10 @@ class Person:
         return (self.grip is not None and self.grip.is_pull and not self.grip_lost and self.holding
                 and self.capacity_N / math.sqrt(3.0) >= self.weight_N)
 
+    @staticmethod
+    def configure_world(world: World) -> None:
+        """v1 uses the world's model as it is built."""
+
     def active_events(self, t: float) -> list[PerturbationEvent]:
         """Events in progress at ``t`` (a pull stays in progress from its onset on)."""
         return [e for start, end, e in self._event_windows if start <= t < end]
@@ -192,6 +200,12 @@ class Person:
             self.grip_lost = True
             self._open()
             return
+        self._drive_grip(event, t)
+
+    def _drive_grip(self, event: PerturbationEvent, t: float) -> None:
+        """v1's grip at ``t``: the capacity built so far, the arm's force limit within it, the
+        hand's set-point the onset plus the demand over the arm's stiffness."""
+        w = self.world
         self.capacity_N = event.grip_capacity_at(t)
         if self.capacity_N != self._capacity_in_model_N:
             w.set_grip_capacity(self.capacity_N)
@@ -243,3 +257,112 @@ class Person:
         self.capacity_N, self._capacity_in_model_N = 0.0, None
         w.set_grip_capacity(0.0)
         w.set_person_force_limit(PERSON_FORCE_LIMIT_N)
+
+
+# ---- v2: the receiver pulls as people pull (issue 18) -------------------------------------------
+
+# The retracting arm's speed: it pulls with the force it means (``PersonV2``) while still, and with
+# less as it moves, down to none at this speed (Hill 1938's force-velocity relation of muscle, here
+# linear), so that a hand whose object comes free retracts at about this speed instead of
+# accelerating without end.  Our choice, the order of a human hand's speed in a brisk reach
+# (Flash & Hogan 1985 measured peak speeds of about 0.5-1 m/s); at the few cm/s the yielding
+# fingers let the object move during a pull, the pull loses a few percent.
+RETRACT_SPEED_M_PER_S = 1.0
+# The v2 arm's passive damping (its slide joints): the arm's resistance to motion while it pulls is
+# Hill's force-velocity relation above (level / RETRACT_SPEED_M_PER_S, 1.5-6 N·s/m for the pulls);
+# this small passive part (our choice) only keeps the free hand's servo from ringing (damping ratio
+# about 0.2 with the 300 N/m, 0.2 kg hand).
+PERSON_V2_DAMPING_NS_PER_M = 3.0
+# The v2 grip's connection to the object: a 5 ms time constant (v1: 20 ms), so that the force the
+# arm applies reaches the object within a sample or two instead of lagging it by tens of ms while the
+# soft link stretches (measured: at 20 ms the object felt half the arm's force 100 ms into a pull).
+PERSON_V2_GRIP_SOLREF = (0.005, 1.0)
+
+
+class PersonV2(Person):
+    """The v2 receiver (issue 18): a person's retracting hand and a grip that tracks the load.
+
+    **The pull.**  From ``start + lead`` the receiver takes the object's weight (``lift`` rises to
+    the weight by the event's minimum-jerk ``transfer``) and pulls along the pull's direction with
+    ``level(t)``: the event's profile to ``magnitude`` over its duration, then harder (the tug of
+    war of an unanswered pull).  The arm regulates that force, as people control load force
+    (Johansson & Westling 1984; Chan et al. 2012): each sample the hand's set-point is put
+    ``F / k`` beyond the hand along the pull (``k`` the arm's stiffness,
+    ``world``; ``v`` the hand's speed along the pull), so that against a firm hold the object feels
+    ``F`` whatever the fingers yield — a pull's ``magnitude`` is the force really applied — and
+    ``F = level · (1 − v / RETRACT_SPEED_M_PER_S)`` (clipped to [0, level]): an arm that moves pulls
+    with less, and a hand whose object comes free retracts at that speed.  Across the pull
+    (including the lift, on the vertical) the hand is a position servo about where it closed, plus
+    the demand over ``k``, so that it holds the object up once the fingers let go.  The person pulls
+    with at most ``GRIP_DEMAND_FRACTION`` of what the grip holds at its maximum over the margin
+    (they do not pull the object out of their own hand), and the arm never beyond
+    ``PERSON_FORCE_LIMIT_N`` (its actuators' range): a pull is limited by the person's strength.
+
+    **The grip** holds, along each world axis i (the pad's three frictional axes, ``world``),
+    ``H_i = min(grip_capacity, (1 + grip_margin) · max(rise(t) · W, |D_i|))``: the load ``D`` the
+    person applies (pull and lift) with the receiver's safety margin over slip, as people's grip
+    force follows their load force (Johansson & Westling 1984; Chan et al. 2012 for receivers), but
+    never less than the grip built so far for the weight ``W`` they expect to take — ``rise`` the
+    minimum-jerk build-up over ``grip_time`` from closing (Mason & MacKenzie 2005: the receiver's
+    grip force rises as the giver's falls) — and never more than the person's maximum
+    ``grip_capacity``.  Below ``H`` the person carries the object; beyond it the object slips in
+    the hand (and after ``SLIP_OUT_M`` the grip is lost), so a release before a slow receiver's
+    grip holds the weight still drops it.  ``can_carry``: the vertical axis holds the weight.
+
+    An **unintended grasp** closes the same grip (its own receiver, taking no weight) and moves the
+    object a little, as in v1: the hand a position servo about where it closed plus the event's
+    profile over ``k``.
+    """
+
+    def __init__(self, world: World, events: Sequence[PerturbationEvent]):
+        super().__init__(world, events)
+        self.holds_N = np.zeros(3)  # what the grip holds now along each world axis (N)
+
+    @staticmethod
+    def configure_world(world: World) -> None:
+        """Set the v2 arm's passive damping and grip link in the world's model (once, when the
+        session is built; v1's values are the model's own)."""
+        m = world.model
+        m.dof_damping[world.person_dof_adr] = PERSON_V2_DAMPING_NS_PER_M
+        m.eq_solref[world.person_grip_eq_id] = PERSON_V2_GRIP_SOLREF
+
+    @property
+    def can_carry(self) -> bool:
+        """A pull's grip is closed and holds the object's weight on the vertical: released now,
+        the person would carry the object.  Ground truth for labels and analysis, never an
+        observation."""
+        return (self.grip is not None and self.grip.is_pull and not self.grip_lost and self.holding
+                and self.holds_N[2] >= self.weight_N)
+
+    def _open(self) -> None:
+        super()._open()
+        self.holds_N = np.zeros(3)
+
+    def _drive_grip(self, event: PerturbationEvent, t: float) -> None:
+        """The grip's holds and the hand's set-point at ``t`` (see the class docstring)."""
+        w, d = self.world, self.world.data
+        margin = 1.0 + event.grip_margin
+        axis_W = self.grip_axis_W
+        if event.is_pull:
+            level_N = min(event.level(t), GRIP_DEMAND_FRACTION * event.grip_capacity / margin)
+            demand_N = level_N * axis_W
+            demand_N[2] += self.weight_N * event.transfer(t)  # the receiver takes the weight
+        else:
+            demand_N = event.level(t) * axis_W
+        self.holds_N = np.minimum(event.grip_capacity,
+                                  margin * np.maximum(event.grip_rise(t) * self.weight_N, np.abs(demand_N)))
+        w.set_grip_holds(self.holds_N)
+        onset_W = self.grip_onset_pos_W
+        if not event.is_pull:
+            w.person_ctrl[:] = onset_W + demand_N / PERSON_STIFFNESS_N_PER_M
+            return
+        along_N = float(demand_N @ axis_W)
+        speed_m_per_s = float(d.qvel[w.person_dof_adr] @ axis_W)
+        force_N = along_N * min(1.0, max(0.0, 1.0 - speed_m_per_s / RETRACT_SPEED_M_PER_S))
+        retracted_m = float((d.qpos[w.person_qpos_adr] - onset_W) @ axis_W)
+        lead_m = force_N / PERSON_STIFFNESS_N_PER_M
+        w.person_ctrl[:] = (onset_W + (demand_N - along_N * axis_W) / PERSON_STIFFNESS_N_PER_M
+                            + (retracted_m + lead_m) * axis_W)
+
+
+PERSON_MODELS = {1: Person, 2: PersonV2}  # the env's version -> its person

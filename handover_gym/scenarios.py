@@ -5,7 +5,9 @@ forces, N·m for torques) and an optional ``direction`` (a 3-vector in the palm 
 means the type's own direction below).  The two events in which the person grips the object
 (``grasp`` and ``pull``) also carry the receiver: ``grip_time`` (s, the grip's force capacity
 rising from zero to its maximum), ``grip_capacity`` (N, that maximum: the largest force the grip
-transmits) and ``lead`` (s, from closing the grip to starting to pull).  This module knows nothing
+transmits), ``lead`` (s, from closing the grip to starting to pull) and ``grip_margin`` (the
+receiver's safety margin over slip, a fraction of the load: used by the v2 receiver only, whose
+grip tracks the load it carries; ``person``).  This module knows nothing
 of the physics: ``person`` turns events into forces and motions on the object.
 
 Directions in the palm frame ``B`` (``-y`` points out of the palm, ``z`` along the fingers):
@@ -91,11 +93,17 @@ LEAD_RANGE_S = (0.0, 2.0)
 DEFAULT_GRIP_TIME_S = 0.3
 DEFAULT_GRIP_CAPACITY_N = 10.0
 DEFAULT_LEAD_S = 0.1
+# The v2 receiver's safety margin over slip: people grip with roughly 10-40 % more than the load
+# needs (Johansson & Westling 1984 for lifts; Chan et al. 2012 found receivers in handovers grip
+# the same way); the default is the middle of that span, the range admits any experiment's.
+GRIP_MARGIN_RANGE = (0.0, 2.0)
+DEFAULT_GRIP_MARGIN = 0.25
 SCENARIO_DURATION_RANGE_S = (0.5, 30.0)
 PATIENCE_S = 2.0  # a person waits this long for the hand to let go before it counts as missed
 NOISE_SCALE_RANGE = (0.0, 20.0)
 DRIFT_SCALE_RANGE = (0.0, 20.0)
-EVENT_KEYS = ("type", "start", "duration", "magnitude", "direction", "grip_time", "grip_capacity", "lead")
+EVENT_KEYS = ("type", "start", "duration", "magnitude", "direction", "grip_time", "grip_capacity", "lead",
+              "grip_margin")
 SCENARIO_KEYS = ("object", "events", "sensor", "duration")
 OBJECT_KEYS = ("shape", "size", "mass", "friction")
 SENSOR_KEYS = ("noise_scale", "drift_scale")
@@ -144,7 +152,8 @@ def event_magnitude_range(event_type: str) -> tuple[float, float]:
 @dataclass(frozen=True)
 class PerturbationEvent:
     """One action of the person on the object (units: s, N or N·m, palm-frame direction; the
-    receiver's ``grip_time`` s, ``grip_capacity`` N, ``lead`` s, used by ``grasp`` and ``pull``)."""
+    receiver's ``grip_time`` s, ``grip_capacity`` N, ``lead`` s, ``grip_margin`` (fraction; v2
+    only), used by ``grasp`` and ``pull``)."""
 
     type: str
     start: float
@@ -154,6 +163,7 @@ class PerturbationEvent:
     grip_time: float = DEFAULT_GRIP_TIME_S
     grip_capacity: float = DEFAULT_GRIP_CAPACITY_N
     lead: float = DEFAULT_LEAD_S
+    grip_margin: float = DEFAULT_GRIP_MARGIN
 
     def __post_init__(self) -> None:
         if self.type not in EVENT_TYPES:
@@ -164,6 +174,7 @@ class PerturbationEvent:
         check_number("event.grip_time", self.grip_time, *GRIP_TIME_RANGE_S)
         check_number("event.grip_capacity", self.grip_capacity, *GRIP_CAPACITY_RANGE_N)
         check_number("event.lead", self.lead, *LEAD_RANGE_S)
+        check_number("event.grip_margin", self.grip_margin, *GRIP_MARGIN_RANGE)
         if self.direction is not None:
             if not isinstance(self.direction, (list, tuple)) or len(self.direction) != 3:
                 raise ValueError(f"event.direction must be null or a list of 3 numbers, got {self.direction!r}")
@@ -197,11 +208,14 @@ class PerturbationEvent:
     def grip_capacity_at(self, t: float) -> float:
         """The force the grip transmits at most at ``t`` (N): zero at the onset, rising by a
         minimum-jerk profile to ``grip_capacity`` over ``grip_time``."""
+        return self.grip_capacity * self.grip_rise(t)
+
+    def grip_rise(self, t: float) -> float:
+        """The v2 receiver's grip build-up at ``t`` (0 to 1): a minimum-jerk rise over
+        ``grip_time`` from the onset, when the hand closes."""
         if t < self.start:
             return 0.0
-        if self.grip_time <= 0.0:
-            return self.grip_capacity
-        return self.grip_capacity * min_jerk((t - self.start) / self.grip_time)
+        return 1.0 if self.grip_time <= 0.0 else min_jerk((t - self.start) / self.grip_time)
 
     def transfer(self, t: float) -> float:
         """A pull's progress (0 to 1 over its duration, from ``start + lead``): the fraction of the
@@ -240,7 +254,8 @@ def event_to_dict(event: PerturbationEvent) -> dict:
     data = {"type": event.type, "start": event.start, "duration": event.duration, "magnitude": event.magnitude,
             "direction": None if event.direction is None else list(event.direction)}
     if event.is_grip:
-        data.update(grip_time=event.grip_time, grip_capacity=event.grip_capacity, lead=event.lead)
+        data.update(grip_time=event.grip_time, grip_capacity=event.grip_capacity, lead=event.lead,
+                    grip_margin=event.grip_margin)
     return data
 
 
@@ -341,11 +356,16 @@ PAPER_TRIALS_PER_EVENT = 5  # paper Sec. III-B: "five times for each perturbing 
 # the pull's onset spreads over about 6 s, three times the 2 s patience: a fixed release time
 # catches at most about a third of the pulls.
 PAPER_PULL_GAP_S = (0.3, 6.0)
-# Where the paper is silent on the pull itself: a firm receiver (the defaults) taking the object
-# with 3-6 N over 0.3-0.8 s, a load transfer of a few hundred ms as between people (Mason &
-# MacKenzie 2005; Chan et al. 2012); the exact bounds are this benchmark's choice.
+# Where the paper is silent on the pull itself (v2; v1's suite drew 3-6 N over 0.3-0.8 s with the
+# default receiver, whose pulls the paper's detector could not see even on the true forces, issue
+# 18): the paper's experimenter takes the object firmly and at once — a decided pull of 3-6 N
+# over 0.15-0.3 s (a load rising at 10-40 N/s; our choice, the quick end of the few hundred ms
+# transfers between people, Mason & MacKenzie 2005; Chan et al. 2012), by a receiver whose hand
+# closes as the pull starts (no lead), whose grip holds the weight within 50 ms (a hand already
+# shaped to the object) with the largest usual margin, 40 % (Johansson & Westling 1984), up to 20 N.
 PAPER_PULL_N = (3.0, 6.0)
-PAPER_PULL_DURATION_S = (0.3, 0.8)
+PAPER_PULL_DURATION_S = (0.1, 0.2)
+PAPER_RECEIVER = {"grip_time": 0.05, "grip_capacity": 20.0, "lead": 0.0, "grip_margin": 0.4}
 # The episode runs this long past the pull's patience (room to see a late release settle).
 END_MARGIN_S = 0.5
 
@@ -357,8 +377,8 @@ def paper_protocol(seed: int = 0) -> list[Scenario]:
     Where the paper is silent: the objects cycle through cube, cylinder and prism (trial k uses
     shape k mod 3); lateral trials alternate left and right; the perturbation starts at 0.5-0.8 s,
     lasts 0.6-1.0 s at 2 N (0.05 N·m for rotations) ± 20 %, and the pull (``PAPER_PULL_N`` over
-    ``PAPER_PULL_DURATION_S``, by the default firm receiver) starts ``PAPER_PULL_GAP_S`` after it
-    ends.  The draws come from
+    ``PAPER_PULL_DURATION_S``, by the firm receiver ``PAPER_RECEIVER``) starts ``PAPER_PULL_GAP_S``
+    after it ends.  The draws come from
     ``numpy.random.default_rng(seed)``.
     """
     from handover_gym.objects import PAPER_SHAPES, ObjectSpec
@@ -375,7 +395,7 @@ def paper_protocol(seed: int = 0) -> list[Scenario]:
                                       round(nominal * float(rng.uniform(0.8, 1.2)), 4))
             pull = PerturbationEvent("pull", round(event.end + float(rng.uniform(*PAPER_PULL_GAP_S)), 3),
                                      round(float(rng.uniform(*PAPER_PULL_DURATION_S)), 3),
-                                     round(float(rng.uniform(*PAPER_PULL_N)), 3))
+                                     round(float(rng.uniform(*PAPER_PULL_N)), 3), **PAPER_RECEIVER)
             scenarios.append(Scenario(ObjectSpec(PAPER_SHAPES[trial % 3]), (event, pull),
                                       duration=round(pull.start + PATIENCE_S + END_MARGIN_S, 3)))
     return scenarios
@@ -427,6 +447,11 @@ class SamplerRanges:
     grip_time_s: tuple[float, float] = (0.1, 1.2)
     grip_capacity_weights: tuple[float, float] = (2.5, 12.0)
     lead_s: tuple[float, float] = (0.0, 0.4)
+    # The v2 receiver (``SAMPLER_V2``): the grip's maximum drawn in newtons (``grip_capacity_N``,
+    # instead of ``grip_capacity_weights``) and a safety margin per receiver (``grip_margin``).
+    # None (v1): the capacity in weights and no margin drawn, so v1's draws stay as they were.
+    grip_capacity_N: tuple[float, float] | None = None
+    grip_margin: tuple[float, float] | None = None
     tail_s: tuple[float, float] = (PATIENCE_S + END_MARGIN_S, PATIENCE_S + 2.0)  # last onset to the end
     noise_scale: tuple[float, float] = (0.5, 2.0)  # per scenario, so no policy can rely on one level
 
@@ -455,6 +480,9 @@ class SamplerRanges:
                               ("grip_capacity_weights", (1.0, 20.0)), ("lead_s", LEAD_RANGE_S),
                               ("tail_s", (PATIENCE_S, 10.0)), ("noise_scale", NOISE_SCALE_RANGE)):
             object.__setattr__(self, key, _pair(key, getattr(self, key), lo, hi))
+        for key, (lo, hi) in (("grip_capacity_N", GRIP_CAPACITY_RANGE_N), ("grip_margin", GRIP_MARGIN_RANGE)):
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, _pair(key, getattr(self, key), lo, hi))
 
     @classmethod
     def field_names(cls) -> list[str]:
@@ -470,10 +498,16 @@ def _jittered(rng: np.random.Generator, event_type: str, jitter: float) -> tuple
 
 
 def _receiver(rng: np.random.Generator, ranges: SamplerRanges, mass_kg: float) -> dict:
-    capacity = mass_kg * GRAVITY_M_PER_S2 * float(rng.uniform(*ranges.grip_capacity_weights))
-    return {"grip_time": round(float(rng.uniform(*ranges.grip_time_s)), 3),
-            "grip_capacity": round(min(max(capacity, GRIP_CAPACITY_RANGE_N[0]), GRIP_CAPACITY_RANGE_N[1]), 3),
-            "lead": round(float(rng.uniform(*ranges.lead_s)), 3)}
+    if ranges.grip_capacity_N is None:
+        capacity = mass_kg * GRAVITY_M_PER_S2 * float(rng.uniform(*ranges.grip_capacity_weights))
+    else:
+        capacity = float(rng.uniform(*ranges.grip_capacity_N))
+    receiver = {"grip_time": round(float(rng.uniform(*ranges.grip_time_s)), 3),
+                "grip_capacity": round(min(max(capacity, GRIP_CAPACITY_RANGE_N[0]), GRIP_CAPACITY_RANGE_N[1]), 3),
+                "lead": round(float(rng.uniform(*ranges.lead_s)), 3)}
+    if ranges.grip_margin is not None:
+        receiver["grip_margin"] = round(float(rng.uniform(*ranges.grip_margin)), 3)
+    return receiver
 
 
 def _non_pull_event(rng: np.random.Generator, ranges: SamplerRanges, start: float, mass_kg: float
@@ -513,3 +547,15 @@ def sample(rng: np.random.Generator, ranges: SamplerRanges = SamplerRanges()) ->
     duration = round(events[-1].start + float(rng.uniform(*ranges.tail_s)), 3)
     noise = round(float(rng.uniform(*ranges.noise_scale)), 3)
     return Scenario(obj, tuple(events), SensorSpec(noise_scale=noise, drift_scale=noise), duration)
+
+
+# The v2 training distribution (``ShadowHandover-v2``'s default sampler and the suites').  Where it
+# differs from v1's (``SamplerRanges()``):
+# - the receiver's maximum grip 12-20 N whatever the object (our choice: a pinch that holds more
+#   than the person pulls with, so that a pull is limited by the arm's strength, 20 N at most, and
+#   not by the grip; v1 drew 2.5-12 object weights, which capped most pulls);
+# - a safety margin of 10-40 % over slip per receiver (Johansson & Westling 1984; Chan et al. 2012);
+# - pulls of 1.5-6 N over 0.2-1.0 s: the load transfer of a few hundred ms between people (Mason &
+#   MacKenzie 2005; Chan et al. 2012), up to a slow one; the bounds are our choice.
+SAMPLER_V2 = SamplerRanges(grip_capacity_N=(12.0, 20.0), grip_margin=(0.1, 0.4), pull_N=(1.5, 6.0),
+                           pull_duration_s=(0.2, 1.0))

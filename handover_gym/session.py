@@ -19,7 +19,7 @@ from handover_gym.control import EffortController, PositionController, set_torqu
 from handover_gym.sensing import ForceSource, make_force_source
 from handover_gym.grasp import GraspBank, GraspParams, close_grasp
 from handover_gym.objects import ObjectSpec
-from handover_gym.person import Person
+from handover_gym.person import Person, PersonV2
 from handover_gym.scenarios import PerturbationEvent
 from handover_gym.world import TIMESTEP_S, World
 
@@ -56,7 +56,8 @@ class GraspSession:
     def __init__(self, obj: ObjectSpec = ObjectSpec(), controller: str = "effort",
                  force_source: str | ForceSource = "biotac", effort_gain: float = 0.3,
                  posture_stiffness: float = 0.6,
-                 grasp_params: GraspParams = GraspParams(), world: World | None = None):
+                 grasp_params: GraspParams = GraspParams(), world: World | None = None,
+                 person_model: type[Person] = PersonV2):
         if controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         self.world = world if world is not None else World(obj)
@@ -66,7 +67,9 @@ class GraspSession:
         self.servo = PositionController()
         self.grasp_params = grasp_params
         self.nstep = round(CONTROL_PERIOD_S / TIMESTEP_S)
-        self.person = Person(self.world, ())
+        self.person_model = person_model  # ``PersonV2`` (the latest receiver) or ``Person`` (v1's)
+        person_model.configure_world(self.world)
+        self.person = person_model(self.world, ())
         self.t0 = 0.0
         self.released_at_s: float | None = None
         self.settled_object_pos_B = np.zeros(3)
@@ -101,7 +104,7 @@ class GraspSession:
             self.effort.capture_reference(self.world, self.force_source.measure(self.world), holding_torque)
         self.released_at_s = None
         self.last_estimate = None
-        self.person = Person(self.world, events)
+        self.person = self.person_model(self.world, events)
         self.person.reset()
         self.t0 = self.world.data.time
         self.settled_object_pos_B = self.world.object_pos_B()

@@ -1,5 +1,8 @@
 """The benchmark's fixed scenario suites, written by one command from fixed seeds.
 
+The suites are ``ShadowHandover-v2``'s (issue 18): drawn from ``scenarios.SAMPLER_V2`` and the v2
+paper protocol (v1's files are in the repository's history, tagged by the v1 commit).
+
 =================  =====  ==========================================================================
 suite              size   what
 =================  =====  ==========================================================================
@@ -8,7 +11,8 @@ validation         200    the training distribution (seed 1001); the only suite 
 test               1000   the training distribution (seed 2002)
 holdout-objects    200    the training distribution on the held-out sphere and bar (seed 3003)
 noise-stress       200    the training distribution with 5x sensor noise and drift (seed 4004)
-receivers          200    every episode ends in a pull by a slow, weak or late-pulling receiver
+receivers          200    every episode ends in a pull by a slow-gripping, weak receiver who pulls
+                          before the grip is set
                           (``RECEIVERS_RANGES``, seed 5005)
 unintended-grasps  200    every non-pull event an unintended grasp; half the episodes end in a pull
                           (``UNINTENDED_GRASPS_RANGES``, seed 6006)
@@ -29,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from handover_gym.objects import HOLDOUT_SHAPES
-from handover_gym.scenarios import SamplerRanges, Scenario, SensorSpec, paper_protocol, sample
+from handover_gym.scenarios import SAMPLER_V2, Scenario, SensorSpec, paper_protocol, sample
 
 SUITES = {
     "paper": (0, 20, "the paper's protocol, Sec. III-B"),
@@ -37,16 +41,19 @@ SUITES = {
     "test": (2002, 1000, "training distribution"),
     "holdout-objects": (3003, 200, "training distribution on the held-out shapes (sphere, bar)"),
     "noise-stress": (4004, 200, "training distribution with 5x BioTac noise and drift"),
-    "receivers": (5005, 200, "slow, weak and late-pulling receivers; every episode ends in a pull"),
+    "receivers": (5005, 200, "slow-gripping, weak receivers who pull early; every episode ends in a pull"),
     "unintended-grasps": (6006, 200, "grasps that end without a handover; half the episodes end in a pull"),
 }
 NOISE_STRESS_SCALE = 5.0
-# Slow (grip built in 0.8-1.5 s, beyond the training's typical few hundred ms), weak (2.5-4x the
-# object's weight: per frictional axis 1.4-2.3x) and late (0.4-1.0 s from closing to pulling).
-RECEIVERS_RANGES = SamplerRanges(pull_probability=1.0, grip_time_s=(0.8, 1.5), grip_capacity_weights=(2.5, 4.0),
-                                 lead_s=(0.4, 1.0))
-UNINTENDED_GRASPS_RANGES = SamplerRanges(grasp_probability=1.0, pull_probability=0.5)
-_RANGES = {"holdout-objects": SamplerRanges(shapes=HOLDOUT_SHAPES), "receivers": RECEIVERS_RANGES,
+# Slow (grip built in 1.0-2.0 s, beyond the training's typical few hundred ms), weak (a grip of
+# 6-10 N at most, so pulls are capped at 0.9 of it over the margin: 4.5-8 N), careful of slip only
+# just (margins 10-20 %, the low end of Johansson & Westling's) and eager (pulling 0-0.5 s after
+# closing, before the grip is set): released on the first load change, such a receiver often
+# cannot yet hold the weight, and the object falls (``released_early``).  The ranges are our choice.
+RECEIVERS_RANGES = dataclasses.replace(SAMPLER_V2, pull_probability=1.0, grip_time_s=(1.0, 2.0),
+                                       grip_capacity_N=(6.0, 10.0), grip_margin=(0.1, 0.2), lead_s=(0.0, 0.5))
+UNINTENDED_GRASPS_RANGES = dataclasses.replace(SAMPLER_V2, grasp_probability=1.0, pull_probability=0.5)
+_RANGES = {"holdout-objects": dataclasses.replace(SAMPLER_V2, shapes=HOLDOUT_SHAPES), "receivers": RECEIVERS_RANGES,
            "unintended-grasps": UNINTENDED_GRASPS_RANGES}
 
 
@@ -57,7 +64,7 @@ def build_suite(name: str) -> list[Scenario]:
     if name == "paper":
         return paper_protocol(seed)
     rng = np.random.default_rng(seed)
-    ranges = _RANGES.get(name, SamplerRanges())
+    ranges = _RANGES.get(name, SAMPLER_V2)
     scenarios = [sample(rng, ranges) for _ in range(size)]
     if name == "noise-stress":
         stressed = SensorSpec(noise_scale=NOISE_STRESS_SCALE, drift_scale=NOISE_STRESS_SCALE)

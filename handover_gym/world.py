@@ -438,6 +438,11 @@ class World:
         exceeds ``capacity_N`` (and reaches it along a diagonal; along one axis it is 58 %)."""
         self._person_pad_frictionloss[:] = capacity_N / _SQRT_3
 
+    def set_grip_holds(self, holds_N: np.ndarray) -> None:
+        """The v2 receiver's grip holds up to ``holds_N[i]`` along world axis i (the pad's three
+        frictional axes, each its own)."""
+        self._person_pad_frictionloss[:] = holds_N
+
     def set_person_force_limit(self, limit_N: float) -> None:
         """The person's arm pushes or pulls with at most ``limit_N`` along each axis."""
         self._person_forcerange[:] = (-limit_N, limit_N)

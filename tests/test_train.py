@@ -186,7 +186,7 @@ def test_validation_pool_plays_the_statuses_this_process_plays_for_each_model_it
     eager = load_model("dqn", shipped_path("dqn"))
     with torch.no_grad():
         eager.policy.q_net.q_net[-1].bias[1] += 100.0
-    episodes, played = 6, {}
+    episodes, played = 9, {}  # v2's validation: the first 9 end in three statuses (6: two)
     with ValidationPool("dqn", episodes, {}, workers=2) as pool:
         for name, model in (("shipped", first), ("eager", eager)):
             policy = AgentPolicy(model, "dqn")

@@ -6,4 +6,4 @@
 agent is trained on is ``ENV_ID``, the one place to change when the env's version moves.
 """
 
-ENV_ID = "handover_gym/ShadowHandover-v1"
+ENV_ID = "handover_gym/ShadowHandover-v2"

@@ -1,6 +1,6 @@
 # DQN on the `features` observation, rl-zoo3's format (python -m rl_zoo3.train --algo dqn
-# --env handover_gym/ShadowHandover-v1 --gym-packages handover_gym --conf-file train/configs/dqn.yml)
-handover_gym/ShadowHandover-v1:
+# --env handover_gym/ShadowHandover-v2 --gym-packages handover_gym --conf-file train/configs/dqn.yml)
+handover_gym/ShadowHandover-v1: &hyperparams
   policy: MlpPolicy
   n_envs: 8                 # 2 blocks of 4 (the batched vector env: this process and one worker)
   n_timesteps: !!float 1.0e5
@@ -20,6 +20,8 @@ handover_gym/ShadowHandover-v1:
   exploration_final_eps: 0.01
   exploration_fraction: 0.5
   policy_kwargs: {net_arch: [64, 64]}
+# v2 (the default, train.ENV_ID) starts from v1's settings (issue 18: the world changed, not the agent)
+handover_gym/ShadowHandover-v2: *hyperparams
 handover_train:
   release_prior: 0.005       # unused by DQN (its exploration is epsilon's); kept for the schema
   release_q_offset: 0.3     # the greedy policy starts holding, but a few good releases can flip it

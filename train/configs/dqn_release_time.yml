@@ -1,7 +1,7 @@
 # DQN with release-time exploration (train.exploration.ReleaseTimeDQN): `python train/train.py
 # --algo dqn --config train/configs/dqn_release_time.yml ...`.  rl-zoo3 has no such exploration:
 # its `--algo dqn` with this file trains plain DQN with no exploration at all (epsilon 0).
-handover_gym/ShadowHandover-v1:
+handover_gym/ShadowHandover-v1: &hyperparams
   policy: MlpPolicy
   n_envs: 8                 # 2 blocks of 4 (the batched vector env: this process and one worker)
   n_timesteps: !!float 1.0e5
@@ -19,6 +19,8 @@ handover_gym/ShadowHandover-v1:
   exploration_initial_eps: 0.0   # no epsilon-greedy: the one exploratory release per episode
   exploration_final_eps: 0.0
   policy_kwargs: {net_arch: [64, 64]}
+# v2 (the default, train.ENV_ID) starts from v1's settings (issue 18: the world changed, not the agent)
+handover_gym/ShadowHandover-v2: *hyperparams
 handover_train:
   exploration: release-time
   release_time_max_step: 800  # T ~ U[0, 8 s): the validation pulls start at 0.6-10.6 s (median 3.9)

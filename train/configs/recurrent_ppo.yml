@@ -1,7 +1,7 @@
 # RecurrentPPO (sb3-contrib) on the `features` observation, rl-zoo3's format (python -m
-# rl_zoo3.train --algo ppo_lstm --env handover_gym/ShadowHandover-v1 --gym-packages handover_gym
+# rl_zoo3.train --algo ppo_lstm --env handover_gym/ShadowHandover-v2 --gym-packages handover_gym
 # --conf-file train/configs/recurrent_ppo.yml): the LSTM sees how forces evolve, no frame stack
-handover_gym/ShadowHandover-v1:
+handover_gym/ShadowHandover-v1: &hyperparams
   policy: MlpLstmPolicy
   n_envs: 8               # 2 blocks of 4 (the batched vector env: this process and one worker)
   n_timesteps: !!float 1.0e5
@@ -15,6 +15,8 @@ handover_gym/ShadowHandover-v1:
   learning_rate: !!float 3e-4
   ent_coef: 0.01          # as PPO's: keeps p(release) from collapsing before a pull's reward is seen
   policy_kwargs: {net_arch: [64], lstm_hidden_size: 32}
+# v2 (the default, train.ENV_ID) starts from v1's settings (issue 18: the world changed, not the agent)
+handover_gym/ShadowHandover-v2: *hyperparams
 # read by train/train.py only (rl-zoo3 reads the env id's entry); see its module docstring
 handover_train:
   release_prior: 0.02     # as PPO's (0.005 never released in 60k steps on v0)
