@@ -43,7 +43,10 @@ class WorldVersion:
 
 # The version table: ``ShadowHandover-vN`` is ``ShadowHandoverEnv(version=N)``; a version, once
 # released, is never changed (a test pins a v1 episode bit for bit).
-VERSIONS = {1: WorldVersion(Person, SamplerRanges()), 2: WorldVersion(PersonV2, SAMPLER_V2)}
+# v2's BioTac responds to shear as the real one does (issue 18 item 3, ``biotac``: "skin_stretch");
+# v1's keeps its "patch_shift" response, the default.
+VERSIONS = {1: WorldVersion(Person, SamplerRanges()),
+            2: WorldVersion(PersonV2, SAMPLER_V2, {"shear_model": "skin_stretch"})}
 LATEST_VERSION = 2
 
 
@@ -198,8 +201,9 @@ class ShadowHandoverEnv(gym.Env):
       (``grip_capacity``, now N); ``receiver_can_carry`` when the grip's vertical axis holds the
       weight.  The default sampler is ``scenarios.SAMPLER_V2`` (grip 12-20 N, margin 10-40 %, pulls
       1.5-6 N over 0.2-1.0 s) and the paper's protocol pulls as a decided person does (3-6 N over
-      0.15-0.3 s, ``scenarios.PAPER_RECEIVER``).  The observation, action, rewards and outcome
-      rules are v1's.
+      0.1-0.2 s, ``scenarios.PAPER_RECEIVER``).  The BioTac model responds to shear as the real
+      sensor does (``BioTacParams(shear_model="skin_stretch")``, ``biotac``).  The observation's
+      layout, the action, rewards and outcome rules are v1's.
     * v1: the receiver's grip builds over a grip time up to a capacity, and beyond it the object
       slips (frictional pad, ``person``); a release before the person can carry the object drops
       it (``drop_cause`` ``released_early``; ``grasp_failed`` without a release); the unintended

@@ -359,8 +359,9 @@ PAPER_PULL_GAP_S = (0.3, 6.0)
 # Where the paper is silent on the pull itself (v2; v1's suite drew 3-6 N over 0.3-0.8 s with the
 # default receiver, whose pulls the paper's detector could not see even on the true forces, issue
 # 18): the paper's experimenter takes the object firmly and at once — a decided pull of 3-6 N
-# over 0.15-0.3 s (a load rising at 10-40 N/s; our choice, the quick end of the few hundred ms
-# transfers between people, Mason & MacKenzie 2005; Chan et al. 2012), by a receiver whose hand
+# over 0.1-0.2 s (a load rising at 15-60 N/s on average; our choice: a decided tug by someone who
+# means to take the object, quicker than the few hundred ms transfers between people that Mason &
+# MacKenzie 2005 and Chan et al. 2012 describe), by a receiver whose hand
 # closes as the pull starts (no lead), whose grip holds the weight within 50 ms (a hand already
 # shaped to the object) with the largest usual margin, 40 % (Johansson & Westling 1984), up to 20 N.
 PAPER_PULL_N = (3.0, 6.0)

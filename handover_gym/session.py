@@ -19,7 +19,7 @@ from handover_gym.control import EffortController, PositionController, set_torqu
 from handover_gym.sensing import ForceSource, make_force_source
 from handover_gym.grasp import GraspBank, GraspParams, close_grasp
 from handover_gym.objects import ObjectSpec
-from handover_gym.person import Person, PersonV2
+from handover_gym.person import Person
 from handover_gym.scenarios import PerturbationEvent
 from handover_gym.world import TIMESTEP_S, World
 
@@ -57,7 +57,7 @@ class GraspSession:
                  force_source: str | ForceSource = "biotac", effort_gain: float = 0.3,
                  posture_stiffness: float = 0.6,
                  grasp_params: GraspParams = GraspParams(), world: World | None = None,
-                 person_model: type[Person] = PersonV2):
+                 person_model: type[Person] = Person):
         if controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         self.world = world if world is not None else World(obj)
@@ -67,7 +67,9 @@ class GraspSession:
         self.servo = PositionController()
         self.grasp_params = grasp_params
         self.nstep = round(CONTROL_PERIOD_S / TIMESTEP_S)
-        self.person_model = person_model  # ``PersonV2`` (the latest receiver) or ``Person`` (v1's)
+        # ``Person`` (v1's receiver, kept the default for the experiments that build a session
+        # themselves) or ``person.PersonV2`` (v2's; the env passes its version's)
+        self.person_model = person_model
         person_model.configure_world(self.world)
         self.person = person_model(self.world, ())
         self.t0 = 0.0

@@ -1,11 +1,10 @@
-"""The person's pull (the v2 receiver, the session's default), and unstable physics reported rather
-than ignored."""
+"""The person's pull, and unstable physics reported rather than ignored."""
 
 import numpy as np
 import pytest
 
 from handover_gym.scenarios import PerturbationEvent
-from handover_gym.person import GRIP_DEMAND_FRACTION, PersonV2
+from handover_gym.person import GRIP_DEMAND_FRACTION, Person
 from handover_gym.world import PhysicsInstability
 
 
@@ -14,25 +13,21 @@ def _person_force_N(world):
 
 
 def test_pull_grips_the_object_and_pulls_harder_when_not_released(cube_session):
-    assert cube_session.person_model is PersonV2
-    pull = PerturbationEvent("pull", start=0.2, duration=0.5, magnitude=3.0, lead=0.0, grip_capacity=20.0,
-                             grip_margin=0.25)
+    pull = PerturbationEvent("pull", start=0.2, duration=0.5, magnitude=4.0, lead=0.0, grip_capacity=20.0)
     cube_session.reset(np.random.default_rng(0), [pull])
     world = cube_session.world
     cube_session.run(0.1)
     assert world.data.eq_active[world.person_grip_eq_id] == 0
     cube_session.run(0.6)  # t = 0.7 s: end of the ramp
     assert world.data.eq_active[world.person_grip_eq_id] == 1
-    # the arm applies the pull it means (and holds up the weight it has taken), though the fingers yield
-    pull_N = -float(world.grip_force_W()[1])
-    assert 0.9 * pull.magnitude <= pull_N <= 1.02 * pull.magnitude
-    # a tug of war: nobody releases, the person pulls harder (never beyond what the grip holds at
-    # its maximum over the margin: 0.9 x 20 N / 1.25) and the fingers are drawn out with the object
+    assert 1.0 < _person_force_N(world) <= 4.0 + 1e-9  # the compliant fingers yield a little
+    # a tug of war: nobody releases, the person pulls harder (never beyond what the grip holds:
+    # 0.9 x 20 N / sqrt 3 per axis) and the fingers are drawn out with the object until it slips
     peak = 0.0
     for _ in range(300):
         cube_session.step()
         peak = max(peak, _person_force_N(world))
-    assert 1.25 * pull.magnitude < peak <= GRIP_DEMAND_FRACTION * pull.grip_capacity / 1.25 + 1.0  # + the weight
+    assert 1.25 * pull.magnitude < peak <= GRIP_DEMAND_FRACTION * pull.grip_capacity + 1e-9
     assert world.object_pos_B()[1] < cube_session.settled_object_pos_B[1] - 0.03
     assert cube_session.person.holding  # the person has the object
 
@@ -72,7 +67,7 @@ def test_pushes_at_the_same_time_add_their_wrenches(cube_session):
                             for kind, magnitude in (("push", 2.0), ("lateral_left", 1.5), ("rotate_cw", 0.05)))
 
     def wrench_W(events):
-        person = PersonV2(world, events)
+        person = Person(world, events)
         person.reset()
         person.apply(0.5)  # mid-event, the object where it was at the onset: each near its magnitude
         return world.object_wrench_W.copy()

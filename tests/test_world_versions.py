@@ -58,6 +58,9 @@ def test_v2_is_registered_and_the_default_and_v1_keeps_its_receiver_and_sampler(
     v1.reset(seed=0)
     v2.reset(seed=0)
     assert type(v1._session.person) is Person and type(v2._session.person) is PersonV2
+    # v2's BioTac responds to shear as the real one does (issue 18 item 3); v1's as it did
+    assert v1._session.force_source.params.shear_model == "patch_shift"
+    assert v2._session.force_source.params.shear_model == "skin_stretch"
 
 
 def test_a_sampler_dict_overrides_the_versions_own_ranges():
