@@ -56,7 +56,8 @@ class GraspSession:
     def __init__(self, obj: ObjectSpec = ObjectSpec(), controller: str = "effort",
                  force_source: str | ForceSource = "biotac", effort_gain: float = 0.3,
                  posture_stiffness: float = 0.6,
-                 grasp_params: GraspParams = GraspParams(), world: World | None = None):
+                 grasp_params: GraspParams = GraspParams(), world: World | None = None,
+                 person_model: type[Person] = Person):
         if controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         self.world = world if world is not None else World(obj)
@@ -66,7 +67,11 @@ class GraspSession:
         self.servo = PositionController()
         self.grasp_params = grasp_params
         self.nstep = round(CONTROL_PERIOD_S / TIMESTEP_S)
-        self.person = Person(self.world, ())
+        # ``Person`` (v1's receiver, kept the default for the experiments that build a session
+        # themselves) or ``person.PersonV2`` (v2's; the env passes its version's)
+        self.person_model = person_model
+        person_model.configure_world(self.world)
+        self.person = person_model(self.world, ())
         self.t0 = 0.0
         self.released_at_s: float | None = None
         self.settled_object_pos_B = np.zeros(3)
@@ -101,7 +106,7 @@ class GraspSession:
             self.effort.capture_reference(self.world, self.force_source.measure(self.world), holding_torque)
         self.released_at_s = None
         self.last_estimate = None
-        self.person = Person(self.world, events)
+        self.person = self.person_model(self.world, events)
         self.person.reset()
         self.t0 = self.world.data.time
         self.settled_object_pos_B = self.world.object_pos_B()
