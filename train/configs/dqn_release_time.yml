@@ -28,7 +28,7 @@ handover_gym/ShadowHandover-v2: *hyperparams
 handover_train:
   normalize: true          # frozen standardisation shipped in the agent (train.normalize)
   exploration: release-time
-  release_time_max_step: 1500  # T ~ U[0, 15 s): the whole episode (validation episodes last 3.2-14.4 s, pulls start 0.6-10.6 s)
+  release_time_max_step: 1600  # T ~ U[0, 16 s): the whole episode (v2 validation episodes last 3.3-15.1 s)
   release_q_offset: 0.3
   eval_freq: 50000         # 10 selection points in 500k steps
   eval_episodes: 200       # the whole validation suite: standard error ~0.03
