@@ -88,6 +88,10 @@ def _video(args: argparse.Namespace) -> dict:
 
 
 def _soak(args: argparse.Namespace) -> dict:
+    if args.train:
+        from eval.soak_train import write_train_soak
+
+        return write_train_soak(args.out, kills=args.kills, seed=args.seed)
     from eval.soak import write_soak
 
     return write_soak(args.out, steps=args.steps, kills=args.kills, seed=args.seed)
@@ -100,6 +104,9 @@ def _paper(args: argparse.Namespace) -> dict:
 
 
 def _train(args: argparse.Namespace) -> dict:
+    from train.config import check_options
+
+    check_options(args)
     if args.algo == "classifier":
         from train.classifier import train_classifier
 
@@ -178,6 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
     soak.add_argument("--steps", type=int, default=100_000, help="env steps of the memory soak (default 100000)")
     soak.add_argument("--kills", type=int, default=10, help="times the suite is killed and resumed (default 10)")
     soak.add_argument("--seed", type=int, default=0, help="draws of scenarios, objects and kill points (default 0)")
+    soak.add_argument("--train", action="store_true",
+                      help="instead: a tiny training run killed --kills times and resumed (eval/soak_train.py)")
     soak.set_defaults(run=_soak)
     from train.train import add_arguments
 

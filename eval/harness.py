@@ -28,22 +28,19 @@ import dataclasses
 import hashlib
 import io
 import json
-import os
-import socket
 import time
 import warnings
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from filelock import FileLock, Timeout
 from scipy.stats import binomtest
 from tqdm import tqdm
 
 from eval.backends import BACKENDS, run_local, run_ray
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.outcome import STATUSES, Outcome
+from handover_gym.run_files import run_lock, write_atomically
 from handover_gym.scenarios import Scenario
 from handover_gym.vector import available_cores
 
@@ -54,13 +51,8 @@ PULL_ONLY_RATES = ("missed_handover_rate",)  # over the episodes with a pull, no
 CONFIDENCE_LEVEL = 0.95
 
 RUN_FILE, EPISODES_FILE, SUMMARY_FILE, SUMMARY_MD_FILE = "run.json", "episodes.jsonl", "summary.json", "summary.md"
-LOCK_FILE, LOCK_HOLDER_FILE = "run.lock", "run.lock.holder"
 RECORD_KEYS = ("index", "policy", "seed", "scenario", "has_pull", "status", *OUTCOME_FIGURES,
                "truncation_reason", "steps", "wall_s")  # the keys of a ``run_episode`` record
-
-
-class RunDirectoryInUse(OSError):
-    """Another run holds the output directory's lock."""
 
 
 def worker_processes(requested: int, tasks: int) -> int:
@@ -131,17 +123,6 @@ def _run_description(scenarios: list[Scenario], policy_names: list[str], seed: i
             "policies": list(policy_names), "seed": seed, "env_kwargs": env_kwargs}
 
 
-def _write_atomically(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename: a reader (or a run killed
-    half-way) sees the old content or the new one, never a part."""
-    partial = path.with_name(path.name + ".partial")
-    with partial.open("wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(partial, path)
-
-
 def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
@@ -200,28 +181,8 @@ def _read_finished(path: Path, run: dict, scenario_dicts: list[dict]) -> dict[tu
         warnings.warn(f"{path}: line(s) {dropped} are not complete episode records; their episodes are played again")
     kept = b"".join(good_lines)
     if kept != content:
-        _write_atomically(path, kept)
+        write_atomically(path, kept)
     return finished
-
-
-@contextmanager
-def _run_lock(out_dir: Path):
-    """Hold ``out_dir/run.lock`` (an OS lock through ``filelock``, released even if the process is
-    killed) for the duration; raise RunDirectoryInUse naming the holder if another run has it."""
-    lock = FileLock(out_dir / LOCK_FILE, timeout=0)
-    holder_path = out_dir / LOCK_HOLDER_FILE
-    try:
-        lock.acquire()
-    except Timeout:
-        holder = holder_path.read_text().strip() if holder_path.exists() else "an unknown process"
-        raise RunDirectoryInUse(f"{out_dir} is in use by another run ({holder}); wait for it to end "
-                                "or use another directory") from None
-    try:
-        _write_atomically(holder_path, f"pid {os.getpid()} on {socket.gethostname()}, since "
-                                       f"{time.strftime('%Y-%m-%d %H:%M:%S')}\n".encode())
-        yield
-    finally:
-        lock.release()
 
 
 def _rate(count: int, total: int) -> dict:
@@ -355,7 +316,7 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
             raise ValueError(f"policy_factory({name!r}) made a policy named {policy.name!r}")
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    with _run_lock(out_dir):
+    with run_lock(out_dir):
         return _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_factory, env_kwargs,
                                 progress, run, backend, address)
 
@@ -375,11 +336,11 @@ def _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_fac
             raise ValueError(f"{out_dir} holds a different run (differs in {changed}); use another directory")
         if changed:  # the same episodes for other policies: the run directory takes them in
             run = {**run, "policies": recorded["policies"] + [p for p in run["policies"] if p not in recorded["policies"]]}
-            _write_atomically(run_path, (json.dumps(run, indent=2) + "\n").encode())
+            write_atomically(run_path, (json.dumps(run, indent=2) + "\n").encode())
     elif episodes_path.exists():
         raise ValueError(f"{episodes_path} exists without {RUN_FILE}: cannot tell which run it belongs to")
     else:
-        _write_atomically(run_path, (json.dumps(run, indent=2) + "\n").encode())
+        write_atomically(run_path, (json.dumps(run, indent=2) + "\n").encode())
 
     finished = _read_finished(episodes_path, run, [json.loads(json.dumps(s.to_dict())) for s in scenarios])
     tasks = [(name, index, scenario, seed + index) for index, scenario in enumerate(scenarios)
@@ -401,6 +362,6 @@ def _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_fac
 
     records = [finished[(name, index)] for name in policy_names for index in range(len(scenarios))]
     summary = summarize(records, policy_names)
-    _write_atomically(out_dir / SUMMARY_FILE, (json.dumps(summary, indent=2) + "\n").encode())
-    _write_atomically(out_dir / SUMMARY_MD_FILE, summary_markdown(summary).encode())
+    write_atomically(out_dir / SUMMARY_FILE, (json.dumps(summary, indent=2) + "\n").encode())
+    write_atomically(out_dir / SUMMARY_MD_FILE, summary_markdown(summary).encode())
     return summary

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from filelock import FileLock
 
-from eval import harness
-from eval.harness import (EPISODES_FILE, LOCK_FILE, LOCK_HOLDER_FILE, RUN_FILE, RunDirectoryInUse, evaluate,
-                          worker_processes)
+from eval.harness import EPISODES_FILE, RUN_FILE, evaluate, worker_processes
 import handover_gym.env as env_module
+from handover_gym import run_files
+from handover_gym.run_files import LOCK_FILE, LOCK_HOLDER_FILE, RunDirectoryInUse
 from eval.cli import main
 from handover_gym.cache import LruCache
 from handover_gym.objects import ObjectSpec
@@ -79,9 +79,9 @@ def test_files_are_written_whole_or_not_at_all(tmp_path, monkeypatch):
     def rename_fails(src, dst):
         raise OSError("disk full")
 
-    monkeypatch.setattr(harness.os, "replace", rename_fails)
+    monkeypatch.setattr(run_files.os, "replace", rename_fails)
     with pytest.raises(OSError, match="disk full"):
-        harness._write_atomically(target, b"new\n")
+        run_files.write_atomically(target, b"new\n")
     assert target.read_text() == "old\n"
 
 

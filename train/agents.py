@@ -16,8 +16,10 @@ Names: ``ppo``, ``dqn``, ``recurrent-ppo`` and ``classifier`` load the shipped f
 from __future__ import annotations
 
 import importlib.resources
+import zipfile
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import torch
 
@@ -25,6 +27,7 @@ from handover_gym.observations import FEATURES_DIM
 
 AGENTS = ("ppo", "dqn", "recurrent-ppo", "classifier")
 SB3_ALGOS = ("ppo", "dqn", "recurrent-ppo")
+ACTION_SPACE = gym.spaces.Discrete(2)  # ShadowHandoverEnv: 0 hold, 1 release
 
 
 def algo_class(algo: str):
@@ -91,11 +94,46 @@ class AgentPolicy:
             return policy.action_net(policy.mlp_extractor.forward_actor(features))
 
 
-def load_model(algo: str, path: Path | str):
+def algo_of_policy(policy_class) -> str | None:
+    """The algorithm name whose SB3 class uses ``policy_class`` (SB3's ``policy_aliases``), or None."""
+    return next((algo for algo in SB3_ALGOS if policy_class in algo_class(algo).policy_aliases.values()), None)
+
+
+def checked_model_data(algo: str, path: Path | str) -> dict:
+    """The saved attributes (the zip's ``data``) of an SB3 model file, checked to be a model of
+    ``algo`` with the env's action space (hold / release); any fault is a ValueError naming the file."""
+    from stable_baselines3.common.save_util import json_to_data
+
     path = Path(path)
-    if not path.exists():
+    if not path.is_file():
         raise ValueError(f"{algo}: no trained agent at {path}")
-    return algo_class(algo).load(path, device="cpu")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json_to_data(archive.read("data").decode())
+    except (zipfile.BadZipFile, KeyError, ValueError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: not a Stable-Baselines3 model file ({err})") from None
+    found = algo_of_policy(data.get("policy_class"))
+    if found != algo:
+        raise ValueError(f"{path}: a {found or 'non-SB3'} model, not {algo} (load it as "
+                         f"{found + ':PATH' if found else 'one of ' + str(SB3_ALGOS)})")
+    if data.get("action_space") != ACTION_SPACE:
+        raise ValueError(f"{path}: action space {data.get('action_space')}, the env's is {ACTION_SPACE}")
+    return data
+
+
+def load_model(algo: str, path: Path | str):
+    """An SB3 model from its file, without an env: ``checked_model_data``, and an observation space
+    that ``AgentPolicy`` can feed -- the ``features`` observation (FEATURES_DIM,) or a stack of
+    frames of it (k x FEATURES_DIM,), as the harness's env gives it."""
+    data = checked_model_data(algo, path)
+    shape = getattr(data.get("observation_space"), "shape", None)
+    if shape is None or len(shape) != 1 or shape[0] % FEATURES_DIM:
+        raise ValueError(f"{path}: observation shape {shape}, not the env's features observation "
+                         f"({FEATURES_DIM},) or a stack of k of it (k x {FEATURES_DIM},)")
+    try:
+        return algo_class(algo).load(path, device="cpu")
+    except (zipfile.BadZipFile, RuntimeError, EOFError, KeyError) as err:
+        raise ValueError(f"{path}: cannot load the {algo} model ({err})") from None
 
 
 def make_agent(name: str):

@@ -32,12 +32,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import pickle
 import time
 from pathlib import Path
 
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
+from handover_gym.observations import FEATURES_DIM
 from train.selection import SELECTION_SEED, play, summarize, validation_scenarios
 
 FRAMES = 4  # as the PPO and DQN configs' frame_stack: the same information
@@ -154,17 +156,59 @@ class ClassifierPolicy:
 
     @classmethod
     def load(cls, path: Path | str) -> "ClassifierPolicy":
+        """The policy of ``classifier.pt`` and its ``.json`` (``read_meta``); any fault of either
+        file is a ValueError naming it."""
         import torch
 
         path = Path(path)
-        if not path.exists() or not path.with_suffix(".json").exists():
-            raise ValueError(f"classifier: no {path} with its .json beside it")
-        meta = json.loads(path.with_suffix(".json").read_text())
+        meta = read_meta(path)
         net = build_network(meta["inputs"], meta["hidden"])
-        net.load_state_dict(torch.load(path, weights_only=True))
+        try:
+            net.load_state_dict(torch.load(path, weights_only=True))
+        except (RuntimeError, EOFError, OSError, ValueError, pickle.UnpicklingError) as err:
+            raise ValueError(f"{path}: not the state dict of the network its .json describes "
+                             f"({' '.join(str(err).split())[:200]})") from None
         net.eval()
         return cls(net, np.asarray(meta["mean"], np.float32), np.asarray(meta["std"], np.float32),
-                   meta["frames"], float(meta["threshold"]), int(meta.get("confirm", 1)))
+                   meta["frames"], float(meta["threshold"]), int(meta["confirm"]))
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def read_meta(path: Path) -> dict:
+    """``path``'s ``.json`` (``ClassifierPolicy.save``), checked: ``frames`` and ``hidden`` integers
+    >= 1, ``inputs`` = frames x FEATURES_DIM (the env's features, stacked), ``mean`` and ``std``
+    lists of ``inputs`` numbers, ``threshold`` in [0, 1), ``confirm`` an integer >= 1 (default 1)."""
+    meta_path = path.with_suffix(".json")
+    if not path.is_file() or not meta_path.is_file():
+        raise ValueError(f"classifier: no {path} with its .json beside it")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (ValueError, UnicodeDecodeError) as err:
+        raise ValueError(f"{meta_path}: not readable JSON ({err})") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{meta_path}: must hold a JSON object, got {type(meta).__name__}")
+    meta = {"confirm": 1, **meta}
+    missing = [k for k in ("inputs", "hidden", "frames", "threshold", "mean", "std") if k not in meta]
+    if missing:
+        raise ValueError(f"{meta_path}: missing key(s) {missing}")
+    for key in ("frames", "hidden", "confirm"):
+        if not (_is_int(meta[key]) and meta[key] >= 1):
+            raise ValueError(f"{meta_path}: {key} must be an integer >= 1, got {meta[key]!r}")
+    if meta["inputs"] != meta["frames"] * FEATURES_DIM:
+        raise ValueError(f"{meta_path}: inputs must be frames x {FEATURES_DIM} = {meta['frames'] * FEATURES_DIM} "
+                         f"(the env's features, stacked), got {meta['inputs']!r}")
+    for key in ("mean", "std"):
+        values = meta[key]
+        if not (isinstance(values, list) and len(values) == meta["inputs"]
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
+            raise ValueError(f"{meta_path}: {key} must be a list of {meta['inputs']} numbers (one per input)")
+    threshold = meta["threshold"]
+    if not (isinstance(threshold, (int, float)) and not isinstance(threshold, bool) and 0 <= threshold < 1):
+        raise ValueError(f"{meta_path}: threshold must be a number in [0, 1), got {threshold!r}")
+    return meta
 
 
 def first_release(probabilities: np.ndarray, threshold: float, confirm: int) -> int | None:
@@ -264,7 +308,7 @@ def reselect(trained: Path | str, out: Path | str, validation_episodes: int = 10
     torch.set_num_threads(1)
     started = time.perf_counter()
     policy = ClassifierPolicy.load(trained)
-    meta = json.loads(Path(trained).with_suffix(".json").read_text())
+    meta = read_meta(Path(trained))
     kept = {k: meta[k] for k in ("samples", "positive_fraction", "episodes", "seed") if k in meta}
     extra = {**kept, **choose_rule(policy, validation_episodes), "reselect_wall_s": time.perf_counter() - started}
     policy.save(Path(out) / "classifier.pt", extra)

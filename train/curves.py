@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from train.selection import read_log
+from train.runlog import read_log
 
 BOOTSTRAP_REPS = 2000  # rliable's examples use 2000-50000; 2000 keeps the report to seconds
 

@@ -19,11 +19,13 @@ episode (tested); while the pool plays, the training env's workers wait, so the 
 from __future__ import annotations
 
 import io
-import json
 import multiprocessing as mp
+import warnings
 from collections import Counter
 from collections.abc import Sequence
-from pathlib import Path
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from functools import partial
 from typing import Callable
 
 import numpy as np
@@ -114,7 +116,15 @@ def _play_task(task: tuple) -> list[str]:
 
 class ValidationPool:
     """The validation evaluations of one training run on ``workers`` spawned processes (module
-    docstring); use as a context manager, or ``close`` it."""
+    docstring); use as a context manager, or ``close`` it.
+
+    A worker that dies (killed, out of memory) breaks the pool (``concurrent.futures`` reports it
+    as ``BrokenProcessPool``, where ``multiprocessing.Pool`` would wait for its lost task for
+    ever): the pool is started anew and the evaluation played again from its first episode (its
+    statuses depend only on the model, the scenarios and the seeds), at most ``RESTARTS`` times per
+    evaluation; then ``ChildProcessError`` (an OSError: the CLI's one-line exit 2) says so."""
+
+    RESTARTS = 1
 
     def __init__(self, algo: str, episodes: int, env_kwargs: dict | None, workers: int):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -122,8 +132,9 @@ class ValidationPool:
         scenarios = validation_scenarios(SELECTION_SUITE, episodes)
         self._items = list(enumerate(scenarios))
         self._version = 0
-        context = mp.get_context(START_METHOD)
-        self._pool = context.Pool(workers, initializer=_init_pool_worker, initargs=(algo, dict(env_kwargs or {})))
+        self._start = partial(ProcessPoolExecutor, workers, mp_context=mp.get_context(START_METHOD),
+                              initializer=_init_pool_worker, initargs=(algo, dict(env_kwargs or {})))
+        self._pool = self._start()
 
     def statuses(self, model) -> list[str]:
         """The status of each validation episode (in episode order) under ``model``'s deterministic policy."""
@@ -132,33 +143,28 @@ class ValidationPool:
         self._version += 1
         tasks = [(self._version, buffer.getvalue(), self._items[k:k + EPISODES_PER_TASK])
                  for k in range(0, len(self._items), EPISODES_PER_TASK)]
-        # map hands the tasks to whichever worker is free and returns their results in task order
-        return [status for played in self._pool.map(_play_task, tasks, chunksize=1) for status in played]
+        for attempt in range(self.RESTARTS + 1):
+            try:
+                # map hands the tasks to whichever worker is free and returns their results in task order
+                return [status for played in self._pool.map(_play_task, tasks) for status in played]
+            except BrokenProcessPool:
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                if attempt == self.RESTARTS:
+                    break
+                warnings.warn("a validation worker process died; the pool is restarted and the evaluation played again")
+                self._pool = self._start()
+        raise ChildProcessError(f"validation pool: a worker process died in {self.RESTARTS + 1} attempts at "
+                                f"evaluation {self._version}; the run stops (rerun it to resume from its last checkpoint)")
 
     def evaluate(self, model) -> dict:
         """``summarize`` of ``statuses``."""
         return summarize(self.statuses(model))
 
     def close(self) -> None:
-        self._pool.close()
-        self._pool.join()
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
     def __enter__(self) -> "ValidationPool":
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def read_log(path: Path) -> list[dict]:
-    """The evaluations of a run (``evaluations.jsonl``, one JSON object per line); a last line cut
-    short by a kill is ignored."""
-    if not path.exists():
-        return []
-    entries = []
-    for line in path.read_text().splitlines():
-        try:
-            entries.append(json.loads(line))
-        except ValueError:
-            break
-    return entries

@@ -1,6 +1,7 @@
 """Train a learned release policy: ``python train/train.py --algo ppo --seed 0 --steps N --out runs/ppo-0``.
 
-Reads the algorithm's hyperparameters from ``train/configs/<algo>.yml`` (rl-zoo3's format: the env
+Reads the algorithm's hyperparameters from ``train/configs/<algo>.yml`` (``train.config``, which
+checks the whole file first; rl-zoo3's format: the env
 id as key; ``policy``, ``n_envs``, ``n_timesteps``, ``env_wrapper``, ``env_kwargs``, ``frame_stack``
 and ``policy_kwargs`` as rl-zoo3 reads them, every other key an argument of the SB3 algorithm), and
 this script's own settings from the file's ``handover_train`` entry (rl-zoo3 ignores it).  Trains on
@@ -12,11 +13,15 @@ file                content
 ==================  =============================================================================
 checkpoints/        ``model_<steps>_steps.zip`` every ``checkpoint_freq`` steps (DQN: its replay
                     buffer beside it); a run restarted with the same ``--out`` resumes from the last
+                    complete one (``train.checkpoints``: written whole, a kill never cuts one)
 evaluations.jsonl   one line per validation evaluation (``train.selection``): steps, success rate,
                     statuses, wall time; the learning curve and the resume's eval history
 best.zip            the checkpoint of the best validation success so far (model selection)
 sb3-logs/           SB3's logger as CSV (losses, exploration rate, episode returns): from-<steps>/
-                    progress.csv, one folder per training session (a resumed run starts another)
+                    progress.csv, one folder per training session (a resumed run starts another),
+                    and TensorBoard's event files beside it when ``tensorboard`` is installed
+run.lock            held while a run trains into ``--out`` (``handover_gym.run_files``): a second
+                    run is refused naming the holder (run.lock.holder)
 final.zip           the model at the end of training
 train.json          the config, the seed, the steps, wall time, training env steps/s (learner
                     included, evaluations not), the share of that time spent collecting rollouts
@@ -87,68 +92,29 @@ run's wall time, which is why they now run on ``ValidationPool``.  Every run too
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
+import pickle
 import time
 from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 if __package__ in (None, ""):  # run as a script: python train/train.py
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from handover_gym.vector import available_cores
+from handover_gym.run_files import run_lock, write_atomically
 from train import ENV_ID
 from train.agents import SB3_ALGOS, AgentPolicy, algo_class
-from train.selection import ValidationPool, evaluate_on_validation, read_log
+from train.checkpoints import buffer_path, latest_checkpoint, save_checkpoint, save_model
+from train.config import CONFIG_DIR, CONFIG_FILES, TRAIN_SECTION, ZOO_KEYS, eval_workers, load_config  # noqa: F401
+from train.runlog import append_entry, read_log
+from train.selection import ValidationPool, evaluate_on_validation
 
-CONFIG_DIR = Path(__file__).resolve().parent / "configs"
-CONFIG_FILES = {"ppo": "ppo.yml", "dqn": "dqn.yml", "recurrent-ppo": "recurrent_ppo.yml"}
-TRAIN_SECTION = "handover_train"
-# rl-zoo3 keys this script applies itself; every other key of the env's entry goes to the algorithm
-ZOO_KEYS = ("policy", "n_envs", "n_timesteps", "env_wrapper", "env_kwargs", "frame_stack", "policy_kwargs")
-TRAIN_DEFAULTS = {
-    "release_prior": 0.005,  # the module docstring's trade-off; the PPO config sets 0.02
-    "release_q_offset": 1.0,  # DQN: one reward unit, the gap between a good and a bad outcome
-    "eval_freq": 10_000,  # env steps between validation evaluations (~25 episodes of training)
-    "eval_episodes": 40,  # validation scenarios per evaluation (~15 s on one core)
-    "checkpoint_freq": 10_000,
-    "n_workers": None,  # processes of the batched vector env (None: one per core, at most n_envs)
-    "eval_workers": None,  # processes playing the validation evaluations (None: one per core; 1: in this process)
-    "exploration": "epsilon",  # DQN: SB3's epsilon-greedy, or "release-time" (train.exploration)
-    "release_time_max_step": 800,  # DQN with release-time exploration: T ~ U[0, this) steps
-}
-EXPLORATIONS = ("epsilon", "release-time")
-LOG_FILE, BEST_FILE, FINAL_FILE, INFO_FILE, CHECKPOINTS, LOGS = (
-    "evaluations.jsonl", "best.zip", "final.zip", "train.json", "checkpoints", "sb3-logs")
-
-
-def load_config(algo: str, path: Path | None = None) -> tuple[dict, dict]:
-    """(the env's hyperparameters, this script's settings) of an algorithm's YAML file."""
-    if algo not in SB3_ALGOS:
-        raise ValueError(f"algo must be one of {SB3_ALGOS}, got {algo!r}")
-    data = yaml.safe_load((path or CONFIG_DIR / CONFIG_FILES[algo]).read_text())
-    if ENV_ID not in data:
-        raise ValueError(f"{path or CONFIG_FILES[algo]}: no entry for {ENV_ID!r} (keys: {sorted(data)})")
-    settings = dict(TRAIN_DEFAULTS)
-    unknown = sorted(set(data.get(TRAIN_SECTION, {})) - set(TRAIN_DEFAULTS))
-    if unknown:
-        raise ValueError(f"{TRAIN_SECTION}: unknown key(s) {unknown}; allowed keys are {list(TRAIN_DEFAULTS)}")
-    settings.update(data.get(TRAIN_SECTION, {}))
-    if settings["exploration"] not in EXPLORATIONS:
-        raise ValueError(f"{TRAIN_SECTION}.exploration must be one of {EXPLORATIONS}, got {settings['exploration']!r}")
-    eval_workers(settings)  # a bad value fails here, before a run is started
-    if settings["exploration"] != "epsilon" and algo != "dqn":
-        raise ValueError(f"{TRAIN_SECTION}.exploration {settings['exploration']!r} is for dqn only, got algo {algo!r}")
-    return dict(data[ENV_ID]), settings
-
-
-def _import_object(dotted: str):
-    module, _, name = dotted.rpartition(".")
-    return getattr(__import__(module, fromlist=[name]), name)
+LOG_FILE, BEST_FILE, FINAL_FILE, INFO_FILE, LOGS = ("evaluations.jsonl", "best.zip", "final.zip", "train.json", "sb3-logs")
 
 
 def make_vec_env_for(hyperparams: dict, seed: int, n_workers: int | None = None):
@@ -205,28 +171,27 @@ def build_model(algo: str, hyperparams: dict, settings: dict, env, seed: int):
     return model
 
 
-def latest_checkpoint(out: Path) -> Path | None:
-    found = sorted((out / CHECKPOINTS).glob("model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
-    return found[-1] if found else None
-
-
-def _buffer_path(checkpoint: Path) -> Path:
-    return checkpoint.with_name(checkpoint.stem.replace("model_", "replay_buffer_") + ".pkl")
-
-
-def save_checkpoint(model, algo: str, out: Path) -> Path:
-    """``checkpoints/model_<steps>_steps.zip`` (and DQN's replay buffer beside it); older ones are
-    deleted, since a replay buffer weighs ~100 MB and only the last checkpoint is ever resumed."""
-    folder = out / CHECKPOINTS
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"model_{model.num_timesteps}_steps.zip"
-    model.save(path)
+def load_checkpoint(algo: str, settings: dict, checkpoint: Path, env):
+    """The run's model from ``checkpoint`` on ``env`` (and DQN's replay buffer beside it); a
+    checkpoint that does not fit the config's env, or a buffer that cannot be read, is a ValueError
+    naming the file."""
+    try:
+        model = model_class(algo, settings).load(checkpoint, env=env, device="cpu")
+    except ValueError as err:  # SB3: the observation or action space differs from the env's
+        raise ValueError(f"{checkpoint}: does not fit this run's config ({err})") from None
     if algo == "dqn":
-        model.save_replay_buffer(_buffer_path(path))
-    for old in folder.glob("*"):
-        if old.name not in (path.name, _buffer_path(path).name):
-            old.unlink()
-    return path
+        try:
+            model.load_replay_buffer(buffer_path(checkpoint))
+        except (EOFError, pickle.UnpicklingError, ValueError) as err:
+            raise ValueError(f"{buffer_path(checkpoint)}: not a readable replay buffer ({err}); delete the "
+                             "checkpoint's two files to resume from scratch") from None
+    return model
+
+
+def log_formats() -> list[str]:
+    """SB3's logger outputs: CSV, and TensorBoard's event files beside it when ``tensorboard`` is
+    installed (the ``train`` extra; SB3 users expect them)."""
+    return ["csv", "tensorboard"] if importlib.util.find_spec("tensorboard") is not None else ["csv"]
 
 
 def rollout_timer():
@@ -249,16 +214,6 @@ def rollout_timer():
             return True
 
     return RolloutTimer()
-
-
-def eval_workers(settings: dict) -> int:
-    """The validation evaluations' processes: ``eval_workers``, None meaning one per core."""
-    workers = settings["eval_workers"]
-    if workers is None:
-        return available_cores()
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"{TRAIN_SECTION}.eval_workers must be a positive integer or null, got {workers!r}")
-    return workers
 
 
 def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict, pool: ValidationPool | None):
@@ -295,9 +250,8 @@ def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict, pool: Val
             entry = {"timesteps": int(self.num_timesteps), **result, "wall_s": time.time()}
             if result["success_rate"] > self.best:
                 self.best = result["success_rate"]
-                self.model.save(out / BEST_FILE)
-            with (out / LOG_FILE).open("a") as f:
-                f.write(json.dumps(entry) + "\n")
+                save_model(self.model, out / BEST_FILE)
+            append_entry(out / LOG_FILE, entry)
 
     class Checkpointer(BaseCallback):
         """Every ``checkpoint_freq`` env steps: ``save_checkpoint``."""
@@ -327,16 +281,15 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     out.mkdir(parents=True, exist_ok=True)
-    with ExitStack() as cleanup:  # the env's and the pool's processes end however the run ends
+    with ExitStack() as cleanup:  # the lock is released, the env's and the pool's processes end, however the run ends
+        cleanup.enter_context(run_lock(out))  # one run at a time in out (handover_gym.run_files)
+        checkpoint = latest_checkpoint(out, algo)  # a run of another algorithm fails here, before the env starts
         env = make_vec_env_for(hyperparams, seed, settings["n_workers"])
         cleanup.callback(env.close)
-        checkpoint = latest_checkpoint(out)
         if checkpoint is None:
             model = build_model(algo, hyperparams, settings, env, seed)
         else:
-            model = model_class(algo, settings).load(checkpoint, env=env, device="cpu")
-            if algo == "dqn" and _buffer_path(checkpoint).exists():
-                model.load_replay_buffer(_buffer_path(checkpoint))
+            model = load_checkpoint(algo, settings, checkpoint, env)
         env_kwargs = hyperparams.get("env_kwargs") or {}
         workers = eval_workers(settings)
         pool = ValidationPool(algo, settings["eval_episodes"], env_kwargs, workers) if workers > 1 else None
@@ -345,7 +298,7 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
         validation, timer, saver = _callbacks(algo, settings, out, env_kwargs, pool)
         started_steps, started = model.num_timesteps, time.perf_counter()
         # SB3's own figures (losses, exploration rate, episode returns) in the run, one file per session
-        model.set_logger(configure_logger(str(out / LOGS / f"from-{started_steps}"), ["csv"]))
+        model.set_logger(configure_logger(str(out / LOGS / f"from-{started_steps}"), log_formats()))
         if steps > model.num_timesteps:
             model.learn(total_timesteps=steps - model.num_timesteps, callback=[validation, timer, saver],
                         reset_num_timesteps=checkpoint is None)
@@ -353,16 +306,16 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
         if not history or history[-1]["timesteps"] < model.num_timesteps:
             validation.evaluate()  # the last steps always get an evaluation
         wall_s = time.perf_counter() - started
-        model.save(out / FINAL_FILE)
+        save_model(model, out / FINAL_FILE)
         save_checkpoint(model, algo, out)
-    trained = model.num_timesteps - started_steps
-    info = {"algo": algo, "seed": seed, "env_id": ENV_ID, "steps": int(model.num_timesteps),
-            "resumed_from": None if checkpoint is None else checkpoint.name, "hyperparams": hyperparams,
-            "settings": settings, "wall_s_this_session": wall_s,
-            "env_steps_per_s": trained / max(wall_s - validation.eval_s, 1e-9),
-            "rollout_fraction": (timer.rollout_s - validation.eval_in_rollouts_s) / max(wall_s - validation.eval_s, 1e-9),
-            "validation_eval_s": validation.eval_s, "best_success_rate": validation.best}
-    (out / INFO_FILE).write_text(json.dumps(info, indent=2) + "\n")
+        trained = model.num_timesteps - started_steps
+        info = {"algo": algo, "seed": seed, "env_id": ENV_ID, "steps": int(model.num_timesteps),
+                "resumed_from": None if checkpoint is None else checkpoint.name, "hyperparams": hyperparams,
+                "settings": settings, "wall_s_this_session": wall_s,
+                "env_steps_per_s": trained / max(wall_s - validation.eval_s, 1e-9),
+                "rollout_fraction": (timer.rollout_s - validation.eval_in_rollouts_s) / max(wall_s - validation.eval_s, 1e-9),
+                "validation_eval_s": validation.eval_s, "best_success_rate": validation.best}
+        write_atomically(out / INFO_FILE, (json.dumps(info, indent=2) + "\n").encode())
     return info
 
 
