@@ -37,7 +37,9 @@ from train.train import FINAL_FILE, LOG_FILE
 
 SOAK_FILE = "train_soak.json"
 ALGO = "dqn"
-CHECKPOINT_FREQ, EVAL_FREQ = 100, 300  # env steps (one env: every step is one)
+# env steps (one env: every step is one); every other checkpoint is written at an evaluation's step,
+# just after it, so most resumes find evaluations on file (a resume that forgot them would repeat one)
+CHECKPOINT_FREQ, EVAL_FREQ = 100, 200
 TINY = {"n_envs": 1, "learning_starts": 50, "buffer_size": 5000, "train_freq": 4, "target_update_interval": 100}
 TINY_SETTINGS = {"eval_freq": EVAL_FREQ, "eval_episodes": 1, "checkpoint_freq": CHECKPOINT_FREQ, "n_workers": 1,
                  "eval_workers": 1}

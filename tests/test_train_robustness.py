@@ -23,16 +23,17 @@ import yaml
 from eval.cli import main
 from handover_gym.run_files import LOCK_FILE, LOCK_HOLDER_FILE, PARTIAL_SUFFIX
 from train import ENV_ID
-from train.agents import AgentPolicy, load_model, make_agent, shipped_path
+from train.agents import load_model, make_agent, shipped_path
 from train.checkpoints import CHECKPOINTS, latest_checkpoint
 from train.config import CONFIG_DIR, CONFIG_FILES, load_config
 from train.runlog import append_entry, read_log
-from train.selection import ValidationPool, validation_statuses
+from train.selection import ValidationPool
 from train.train import LOGS, train
 
 TINY_DQN = {"n_envs": 1, "learning_starts": 50, "buffer_size": 2000, "train_freq": 4, "target_update_interval": 100}
 TINY_SETTINGS = {"eval_freq": 1000, "eval_episodes": 1, "checkpoint_freq": 100, "n_workers": 1, "eval_workers": 1}
-HANG_BOUND_S = 240  # far above an evaluation of 4 episodes on a busy machine; a hang never ends
+HANG_BOUND_S = 240  # far above an evaluation of 8 episodes on a busy machine; a hang never ends
+KILL_DELAY_S = 1.5  # into an evaluation of 8 episodes, a task of 4 per worker (several seconds): inside an episode
 
 
 def tiny_dqn_config(path: Path, **entry) -> Path:
@@ -57,55 +58,76 @@ def _pool_workers() -> list[psutil.Process]:
     return [p for p in psutil.Process().children() if any("spawn_main" in part for part in p.cmdline())]
 
 
-def _kill_workers(stop: threading.Event, keep_killing: bool) -> None:
-    """SIGKILL one pool worker about a second after the workers start (once, or every time)."""
+def _kill_workers(stop: threading.Event, ready, keep_killing: bool, killed: list) -> None:
+    """Once ``ready()`` and ``KILL_DELAY_S`` later, SIGKILL a pool worker (once, or every time)."""
     while not stop.is_set():
         workers = _pool_workers()
-        if workers:
-            time.sleep(1.0)
+        if workers and ready():
+            time.sleep(KILL_DELAY_S)
             try:
                 workers[0].send_signal(signal.SIGKILL)
             except psutil.NoSuchProcess:
                 continue
+            killed.append(workers[0].pid)
             if not keep_killing:
                 return
         time.sleep(0.05)
 
 
-def _statuses_with_a_killer(pool: ValidationPool, model, keep_killing: bool) -> dict:
-    stop, outcome = threading.Event(), {}
-    killer = threading.Thread(target=_kill_workers, args=(stop, keep_killing), daemon=True)
+def _run_with_a_killer(job, ready=lambda: True, keep_killing: bool = False) -> dict:
+    """``job()`` in a thread while another kills pool workers; its result or error."""
+    stop, outcome, killed = threading.Event(), {}, []
+    killer = threading.Thread(target=_kill_workers, args=(stop, ready, keep_killing, killed), daemon=True)
 
-    def evaluate():
+    def play():
         try:
-            outcome["statuses"] = pool.statuses(model)
+            outcome["result"] = job()
         except Exception as err:  # noqa: BLE001 -- handed to the test
             outcome["error"] = err
 
-    player = threading.Thread(target=evaluate, daemon=True)
+    player = threading.Thread(target=play, daemon=True)
     killer.start()
     player.start()
     player.join(HANG_BOUND_S)
     stop.set()
-    assert not player.is_alive(), "the evaluation hangs after a worker was killed"
+    assert not player.is_alive(), "the run hangs after a worker was killed"
+    assert killed, "no worker was killed: the test tested nothing"
     return outcome
 
 
-def test_a_killed_validation_worker_is_replaced_and_the_evaluation_played_again():
+def test_a_validation_worker_killed_inside_an_episode_is_replaced_and_the_evaluation_played_again():
+    """The pool plays 8 episodes (a task of 4 per worker) twice: the first time to warm it up
+    (workers started, model loaded), the second with a worker killed ``KILL_DELAY_S`` into it,
+    inside an episode (the pool's statuses are this process's: tests/test_train.py)."""
     model = load_model("dqn", shipped_path("dqn"))
-    policy = AgentPolicy(model, "dqn")
-    expected = validation_statuses(policy.reset, policy.act, 4, {"observation": "features"})
-    with ValidationPool("dqn", 4, {"observation": "features"}, 2) as pool, pytest.warns(UserWarning, match="died"):
-        outcome = _statuses_with_a_killer(pool, model, keep_killing=False)
-    assert outcome == {"statuses": expected}
+    with ValidationPool("dqn", 8, {"observation": "features"}, 2) as pool:
+        expected = pool.statuses(model)
+        with pytest.warns(UserWarning, match="died"):
+            outcome = _run_with_a_killer(lambda: pool.statuses(model))
+    assert outcome == {"result": expected}
 
 
 def test_a_validation_pool_whose_workers_keep_dying_stops_with_a_one_line_error():
     model = load_model("dqn", shipped_path("dqn"))
     with ValidationPool("dqn", 4, {"observation": "features"}, 2) as pool:
-        outcome = _statuses_with_a_killer(pool, model, keep_killing=True)
+        outcome = _run_with_a_killer(lambda: pool.statuses(model), keep_killing=True)
     assert isinstance(outcome.get("error"), ChildProcessError), outcome  # an OSError: the CLI's exit 2
     assert "worker process died" in str(outcome["error"])
+
+
+def test_training_whose_validation_worker_is_killed_plays_every_evaluation(tmp_path):
+    """``eval_workers: 2`` (the env stepped in this process: the pool's are the only workers); a
+    worker killed inside the second evaluation (``KILL_DELAY_S`` after the first is on file; 100
+    training steps take less than that, a task of 4 episodes more)."""
+    config = tiny_dqn_config(tmp_path / "dqn.yml")
+    data = yaml.safe_load(config.read_text())
+    data["handover_train"].update(eval_workers=2, eval_episodes=8, eval_freq=100)
+    config.write_text(yaml.safe_dump(data))
+    log = tmp_path / "run" / "evaluations.jsonl"
+    with pytest.warns(UserWarning, match="died"):
+        outcome = _run_with_a_killer(lambda: train("dqn", 0, 200, tmp_path / "run", config), ready=log.exists)
+    assert outcome["result"]["steps"] == 200, outcome
+    assert [e["timesteps"] for e in read_log(log)] == [100, 200]
 
 
 # --- item 4: a kill inside a checkpoint's write ----------------------------------------------------
@@ -164,20 +186,23 @@ def test_an_incomplete_checkpoint_is_skipped_for_the_last_complete_one(tmp_path,
     monkeypatch.setattr(checkpoints, "checked_model_data", lambda algo, path: {})
     folder = tmp_path / CHECKPOINTS
     folder.mkdir()
+    for steps in (100, 200, 400):
+        (folder / f"replay_buffer_{steps}_steps.pkl").write_bytes(b"buffer")
     _zip(folder / "model_100_steps.zip")
-    (folder / "replay_buffer_100_steps.pkl").write_bytes(b"buffer")
     (folder / "model_200_steps.zip").write_bytes(b"")  # a run killed before the writes were atomic
     _zip(folder / "model_300_steps.zip")  # a model without its buffer: complete for PPO only
-    (folder / "model_400_steps.zip.partial").write_bytes(b"PK")  # a killed atomic write
-    with pytest.warns(UserWarning, match="model_300_steps.zip', 'model_200_steps.zip"):
+    (folder / "model_400_steps.zip").write_bytes(b"PK\x03\x04")  # the start of a zip, cut
+    (folder / "model_500_steps.zip.partial").write_bytes(b"PK")  # a killed atomic write
+    with pytest.warns(UserWarning, match="'model_400_steps.zip', 'model_300_steps.zip', 'model_200_steps.zip'"):
         assert latest_checkpoint(tmp_path, "dqn") == folder / "model_100_steps.zip"
-    assert latest_checkpoint(tmp_path, "ppo") == folder / "model_300_steps.zip"
+    with pytest.warns(UserWarning, match=r"\['model_400_steps.zip'\] skipped"):
+        assert latest_checkpoint(tmp_path, "ppo") == folder / "model_300_steps.zip"
 
 
 def test_a_ppo_run_resumed_as_dqn_is_refused_naming_the_file(tmp_path, capsys):
     (tmp_path / "run" / CHECKPOINTS).mkdir(parents=True)
     shutil.copy(shipped_path("ppo"), tmp_path / "run" / CHECKPOINTS / "model_100_steps.zip")
-    err = one_line_error(capsys, ["train", "--algo", "dqn", "--out", str(tmp_path / "run"),
+    err = one_line_error(capsys, ["train", "--algo", "dqn", "--out", str(tmp_path / "run"), "--steps", "100",
                                   "--config", str(tiny_dqn_config(tmp_path / "dqn.yml"))])
     assert "model_100_steps.zip: a ppo model, not dqn" in err
 
@@ -207,26 +232,37 @@ def test_a_second_train_into_a_busy_out_exits_2_naming_the_holder(tmp_path, caps
 
 # --- item 8 and the wrong-algorithm loads: model files that do not fit ------------------------------
 
-class _OtherObservationEnv(gym.Env):
-    observation_space = gym.spaces.Box(-1.0, 1.0, (40,), np.float32)
-    action_space = gym.spaces.Discrete(2)
+class _OtherEnv(gym.Env):
+    """An env of another observation shape or another action space than the handover env's."""
+
+    def __init__(self, width: int = 40, actions: int = 2):
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (width,), np.float32)
+        self.action_space = gym.spaces.Discrete(actions)
 
     def reset(self, seed=None, options=None):
-        return np.zeros(40, np.float32), {}
+        return np.zeros(self.observation_space.shape, np.float32), {}
 
     def step(self, action):
-        return np.zeros(40, np.float32), 0.0, True, False, {}
+        return np.zeros(self.observation_space.shape, np.float32), 0.0, True, False, {}
 
 
 def test_a_model_of_another_observation_shape_is_refused_at_load_before_run_json(tmp_path, capsys):
     from stable_baselines3 import PPO
 
-    PPO("MlpPolicy", _OtherObservationEnv(), n_steps=8, batch_size=8, device="cpu").save(tmp_path / "other.zip")
+    PPO("MlpPolicy", _OtherEnv(), n_steps=8, batch_size=8, device="cpu").save(tmp_path / "other.zip")
     with pytest.raises(ValueError, match=r"other.zip: observation shape \(40,\), not the env's features"):
         make_agent(f"ppo:{tmp_path / 'other.zip'}")
     one_line_error(capsys, ["eval", "--suite", "paper", "--policy", f"ppo:{tmp_path / 'other.zip'}",
                             "--out", str(tmp_path / "eval")])
     assert not (tmp_path / "eval" / "run.json").exists()
+
+
+def test_a_model_of_another_action_space_is_refused_at_load(tmp_path):
+    from stable_baselines3 import PPO
+
+    PPO("MlpPolicy", _OtherEnv(31, 3), n_steps=8, batch_size=8, device="cpu").save(tmp_path / "three.zip")
+    with pytest.raises(ValueError, match=r"three.zip: action space Discrete\(3\), the env's is Discrete\(2\)"):
+        make_agent(f"ppo:{tmp_path / 'three.zip'}")
 
 
 @pytest.mark.parametrize("asked, file", [("ppo", "dqn"), ("dqn", "ppo"), ("recurrent-ppo", "ppo"),
