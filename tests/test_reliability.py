@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from filelock import FileLock
 
+from eval import harness
 from eval.harness import EPISODES_FILE, RUN_FILE, evaluate, worker_processes
 import handover_gym.env as env_module
 from handover_gym import run_files
