@@ -164,7 +164,8 @@ def test_decision_threshold_chosen_by_replay_is_what_playing_it_gives(runs):
     """Every candidate's replayed statuses equal playing the agent with that threshold, and the
     agent loaded by name plays the chosen one.  Kills: a release_score that does not advance the
     frame stack as act does, an act that ignores the threshold, a wrong replay."""
-    from train.decision import choose_threshold, decision_path
+    from train.agents import decision_path
+    from train.decision import choose_threshold
 
     best = runs["dqn"] / "best.zip"
     decision = choose_threshold("dqn", best, episodes=2)

@@ -30,24 +30,14 @@ from pathlib import Path
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
-from train.agents import SB3_ALGOS, AgentPolicy, load_model
+from train.agents import SB3_ALGOS, AgentPolicy, decision_path, load_model
 from train.classifier import first_release, replay_rules, score_trace
-from train.selection import SELECTION_SEED, validation_scenarios
+from train.episodes import SELECTION_SEED, validation_scenarios
 
 ARGMAX = {"ppo": 0.5, "recurrent-ppo": 0.5, "dqn": 0.0}  # argmax releases when pi > 1/2, or Q-gap > 0
 RULES = {"ppo": "pi(release) > tau", "recurrent-ppo": "pi(release) > tau", "dqn": "Q(release) - Q(hold) > kappa"}
 QUANTILES = np.linspace(0.05, 0.95, 10)  # ten candidates: ~10 replays per episode on top of the rollout
 DEFAULT_EPISODES = 200  # the issue's selection slice: standard error of a success rate ~0.03
-
-
-def decision_path(agent: Path | str) -> Path:
-    return Path(agent).with_suffix(".decision.json")
-
-
-def read_threshold(agent: Path | str) -> float | None:
-    """The chosen threshold of the agent's decision file, None (the argmax) without one."""
-    path = decision_path(agent)
-    return float(json.loads(path.read_text())["threshold"]) if path.exists() else None
 
 
 def candidates(algo: str, traces: list[np.ndarray]) -> list[float]:

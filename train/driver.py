@@ -109,7 +109,8 @@ def seed_dirs(out: Path, algo: str) -> list[Path]:
 
 def decide(out: Path, episodes: int) -> dict:
     """Each run's threshold (``train.decision``) where it has none yet: ``{run: decision}``."""
-    from train.decision import choose_threshold, decision_path
+    from train.agents import decision_path
+    from train.decision import choose_threshold
 
     chosen = {}
     for algo in SB3_ALGOS:
@@ -122,7 +123,7 @@ def decide(out: Path, episodes: int) -> dict:
 
 
 def decided(run: Path) -> dict | None:
-    from train.decision import decision_path
+    from train.agents import decision_path
 
     path = decision_path(run / BEST_FILE)
     return json.loads(path.read_text()) if path.exists() else None
@@ -130,7 +131,7 @@ def decided(run: Path) -> dict | None:
 
 def export(out: Path, algos: list[str], agents_dir: Path) -> dict:
     """Per algorithm, the decided seed of best validation success copied as the shipped agent."""
-    from train.decision import decision_path
+    from train.agents import decision_path
 
     exported = {}
     for algo in algos:
@@ -147,7 +148,7 @@ def export(out: Path, algos: list[str], agents_dir: Path) -> dict:
 
 
 def _sessions(out: Path) -> list[dict]:
-    from train.selection import read_log
+    from train.runlog import read_log
 
     return read_log(out / SESSIONS)
 
