@@ -32,8 +32,8 @@ class LoadChangeThreshold:
 
     name = "threshold"
 
-    # 0.8 N: chosen on the v1 validation suite by ``handover tune`` (success rate 45.0 %, against
-    # 35.0 % at 0.45 N and 14.0 % at 0.3 N; see eval.tuning)
+    # 0.8 N: chosen on the v2 validation suite by ``handover tune`` (success rate 83.0 %, against
+    # 58.0 % at 0.45 N and 27.0 % at 0.3 N; see eval.tuning; on v1: 45.0 %, 35.0 %, 14.0 %)
     def __init__(self, threshold_N: float = 0.8):
         self.threshold = threshold_N / FORCE_SCALE_N
 
@@ -52,8 +52,9 @@ class LoadShare:
 
     name = "load-share"
 
-    # fraction 0.5: chosen on the v1 validation suite by ``handover tune`` (success rate 39.0 %,
-    # against 37.5 % at 0.7); 3 samples (30 ms) so that one noisy sample does not release
+    # fraction 0.5: chosen on the v2 validation suite by ``handover tune`` (success rate 93.0 %,
+    # against 88.0 % at 0.7; on v1 39.0 % and 37.5 %); 3 samples (30 ms) so that one noisy sample
+    # does not release
     def __init__(self, fraction: float = 0.5, samples: int = 3):
         self.fraction, self.samples = fraction, samples
         self.reference: np.ndarray | None = None
@@ -78,8 +79,9 @@ class ReleaseAtTime:
 
     name = "clock"
 
-    # 4.5 s: chosen on the v1 validation suite by ``handover tune`` (success rate 22.0 %, candidates
-    # 1.5-4.5 s: 10.0-22.0 %; ``never`` scores 34.5 %: the timing leaks nothing a clock can use)
+    # 4.5 s: chosen on the v2 validation suite by ``handover tune`` (success rate 12.5 %, candidates
+    # 1.5-4.5 s: 4.0-12.5 %; ``never`` scores 34.5 %: the timing leaks nothing a clock can use;
+    # on v1 22.0 %, 10.0-22.0 %, ``never`` 34.5 %)
     def __init__(self, time_s: float = 4.5):
         self.time_s = time_s
         self.samples = 0
@@ -99,11 +101,11 @@ class ReleaseAtCount:
 
     name = "count"
 
-    # count 3: chosen on the v1 validation suite by ``handover tune`` (success rate 21.0 %, tied
-    # with 2 and fewer false releases; 1: 14.0 %; ``never`` 34.5 %).  Threshold 0.3 N, about the
-    # event detector's Δf_th (0.37 N in the shipped model); 20 quiet samples (0.2 s) so that one
+    # count 1: chosen on the v2 validation suite by ``handover tune`` (success rate 27.0 %; 2:
+    # 17.0 %, 3: 22.5 %; ``never`` 34.5 %; on v1 count 3 at 21.0 %).  Threshold 0.3 N, about the
+    # event detector's Δf_th (0.40 N in the shipped model); 20 quiet samples (0.2 s) so that one
     # event's ripples count once
-    def __init__(self, count: int = 3, threshold_N: float = 0.3, quiet_samples: int = 20):
+    def __init__(self, count: int = 1, threshold_N: float = 0.3, quiet_samples: int = 20):
         self.count, self.threshold, self.quiet_samples = count, threshold_N / FORCE_SCALE_N, quiet_samples
         self.seen, self.quiet = 0, quiet_samples
 
