@@ -32,8 +32,12 @@ from train.train import LOGS, train
 
 TINY_DQN = {"n_envs": 1, "learning_starts": 50, "buffer_size": 2000, "train_freq": 4, "target_update_interval": 100}
 TINY_SETTINGS = {"eval_freq": 1000, "eval_episodes": 1, "checkpoint_freq": 100, "n_workers": 1, "eval_workers": 1}
-HANG_BOUND_S = 240  # far above an evaluation of 8 episodes on a busy machine; a hang never ends
-KILL_DELAY_S = 1.5  # into an evaluation of 8 episodes, a task of 4 per worker (several seconds): inside an episode
+HANG_BOUND_S = 240  # far above an evaluation of 40 episodes on a busy machine; a hang never ends
+# into an evaluation of POOL_EPISODES (10 tasks of 4 on 2 workers: ~10 s on a quiet machine, the shipped
+# v2 DQN ending many episodes at their pull): inside an episode.  With 8 episodes a quiet machine
+# finished the evaluation within this delay and no worker was killed.
+KILL_DELAY_S = 1.5
+POOL_EPISODES = 40
 
 
 def tiny_dqn_config(path: Path, **entry) -> Path:
@@ -96,11 +100,11 @@ def _run_with_a_killer(job, ready=lambda: True, keep_killing: bool = False) -> d
 
 
 def test_a_validation_worker_killed_inside_an_episode_is_replaced_and_the_evaluation_played_again():
-    """The pool plays 8 episodes (a task of 4 per worker) twice: the first time to warm it up
+    """The pool plays POOL_EPISODES episodes (tasks of 4) twice: the first time to warm it up
     (workers started, model loaded), the second with a worker killed ``KILL_DELAY_S`` into it,
     inside an episode (the pool's statuses are this process's: tests/test_train.py)."""
     model = load_model("dqn", shipped_path("dqn"))
-    with ValidationPool("dqn", 8, {"observation": "features"}, 2) as pool:
+    with ValidationPool("dqn", POOL_EPISODES, {"observation": "features"}, 2) as pool:
         expected = pool.statuses(model)
         with pytest.warns(UserWarning, match="died"):
             outcome = _run_with_a_killer(lambda: pool.statuses(model))
@@ -118,10 +122,10 @@ def test_a_validation_pool_whose_workers_keep_dying_stops_with_a_one_line_error(
 def test_training_whose_validation_worker_is_killed_plays_every_evaluation(tmp_path):
     """``eval_workers: 2`` (the env stepped in this process: the pool's are the only workers); a
     worker killed inside the second evaluation (``KILL_DELAY_S`` after the first is on file; 100
-    training steps take less than that, a task of 4 episodes more)."""
+    training steps take less than that, the evaluation far more)."""
     config = tiny_dqn_config(tmp_path / "dqn.yml")
     data = yaml.safe_load(config.read_text())
-    data["handover_train"].update(eval_workers=2, eval_episodes=8, eval_freq=100)
+    data["handover_train"].update(eval_workers=2, eval_episodes=POOL_EPISODES, eval_freq=100)
     config.write_text(yaml.safe_dump(data))
     log = tmp_path / "run" / "evaluations.jsonl"
     with pytest.warns(UserWarning, match="died"):
