@@ -4,7 +4,6 @@ file that does not fit, options that would be ignored, and every bad config: eac
 finished run or a one-line error (exit 2 from the CLI, a ValueError naming the key or the file)."""
 
 import json
-import os
 import shutil
 import signal
 import subprocess

@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 import psutil
-import pytest
 
 from eval.harness import EPISODES_FILE, SUMMARY_FILE
 from handover_gym.objects import ObjectSpec

@@ -155,9 +155,7 @@ def set_release_prior(model, algo: str, settings: dict) -> None:
     """Start the policy cautious (module docstring, Exploration): p(release) per step = release_prior."""
     import torch
 
-    p = float(settings["release_prior"])
-    if not 0.0 < p < 0.5:
-        raise ValueError(f"release_prior must be in (0, 0.5), got {p}")
+    p = float(settings["release_prior"])  # in (0, 0.5): train.config.CHECKS
     with torch.no_grad():
         if algo == "dqn":
             for net in (model.policy.q_net, model.policy.q_net_target):
@@ -336,16 +334,18 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
         save_model(model, out / FINAL_FILE)
         save_checkpoint(model, algo, out)
         trained = model.num_timesteps - started_steps
+        # this session's wall time in three parts: collecting rollouts (without the evaluations the
+        # callbacks run inside them), the learner's updates, and the validation evaluations
+        rollout_s = timer.rollout_s - validation.eval_in_rollouts_s
+        learner_s = wall_s - rollout_s - validation.eval_s
+        training_s = max(wall_s - validation.eval_s, 1e-9)
         info = {"algo": algo, "seed": seed, "env_id": ENV_ID, "steps": int(model.num_timesteps),
                 "resumed_from": None if checkpoint is None else checkpoint.name, "hyperparams": hyperparams,
                 "settings": settings, "wall_s_this_session": wall_s,
-                "env_steps_per_s": trained / max(wall_s - validation.eval_s, 1e-9),
-                "rollout_fraction": (timer.rollout_s - validation.eval_in_rollouts_s) / max(wall_s - validation.eval_s, 1e-9),
+                "env_steps_per_s": trained / training_s, "rollout_fraction": rollout_s / training_s,
                 "validation_eval_s": validation.eval_s, "best_success_rate": validation.best,
-                # shares of this session's wall time: collecting rollouts, the learner's updates, validation
-                "time_shares": {"rollouts": (timer.rollout_s - validation.eval_in_rollouts_s) / max(wall_s, 1e-9),
-                                "learner": (wall_s - timer.rollout_s - (validation.eval_s - validation.eval_in_rollouts_s))
-                                / max(wall_s, 1e-9), "evaluation": validation.eval_s / max(wall_s, 1e-9)}}
+                "time_shares": {name: part / max(wall_s, 1e-9) for name, part in
+                                (("rollouts", rollout_s), ("learner", learner_s), ("evaluation", validation.eval_s))}}
         write_atomically(out / INFO_FILE, (json.dumps(info, indent=2) + "\n").encode())
     return info
 
