@@ -1,11 +1,12 @@
-"""``handover bench`` (training section): PPO's training rate against its own vector env's rate.
+"""``handover bench`` (section ``training``): PPO's training rate against its own vector env's rate.
 
 All figures come from one run of ``run_train_bench``.  The env is ``train/configs/ppo.yml``'s (8
-envs in 2 blocks of the batched vector env, this process and one worker, its wrapper and frame
-stack, as ``train.train`` builds it), on one object (a cube, so that every process's grasp bank is
-warm after its first resets).  Two
+envs in 2 blocks of the batched vector env, this process and one worker, its wrappers —
+``train.train.env_wrappers``: the config's, and the privileged observation its asymmetric critic
+reads — and frame stack, as ``train.train`` builds it), on the world of ``version`` and one object
+(a cube, so that every process's grasp bank is warm after its first resets).  Two
 copies of it are built: one stepped alone, one PPO learns on; in each of ``ROUNDS`` interleaved
-rounds (``eval.rounds``) the first steps ``ROUND_STEPS`` env steps and PPO learns ``ROUND_STEPS``
+rounds (``eval.rounds``) the first steps one rollout's env steps and PPO learns as many
 more (one rollout of n_steps x n_envs and its update), and each rate is its fastest round:
 
 - ``vector_env_steps_per_s``: the vector env without a learner, releasing with p =
@@ -18,35 +19,44 @@ more (one rollout of n_steps x n_envs and its update), and each rate is its fast
 - ``rollout_fraction``: the share of that round's wall time spent collecting the rollout (env steps
   and the policy's forward pass); the rest, ``learner_fraction``, is PPO's gradient updates.
 
-Every round's rates are in ``train_rounds``.
+Every round's rates are in ``train_rounds``.  ``quick``: ``QUICK_ROUNDS`` round(s), every env in
+this process, and ``QUICK_NORMALIZE_EPISODES`` rollouts for the frozen normalisation's statistics
+(a check, not figures).
 """
 
 from __future__ import annotations
 
 import time
+from contextlib import ExitStack
 
 import numpy as np
 
 from eval.rounds import fastest, interleaved_rounds
+from handover_gym.versions import LATEST_VERSION
 
 OBJECT = {"shape": "cube"}
-ROUND_STEPS = 2048  # one PPO rollout (n_steps x n_envs) and its update per round
-ROUNDS = 4
+ROUNDS = 4  # each: one PPO rollout (n_steps x n_envs, 2048 env steps in ppo.yml) and its update
 WARMUP_STEPS = 100  # vector steps that close every worker's grasps before a timed loop
+# --quick: one round of a 256-step rollout (2 envs x 128 steps), the envs in this process (no worker
+# process to start), 2 rollouts of statistics
+QUICK_ROUNDS, QUICK_WARMUP_STEPS, QUICK_NORMALIZE_EPISODES, QUICK_WORKERS = 1, 5, 2, 1
+QUICK_ENVS, QUICK_N_STEPS = 2, 128
 
 
-def _make_env(hyperparams: dict, seed: int):
-    from train.train import make_vec_env_for
+def _make_env(hyperparams: dict, settings: dict, seed: int, version: int, warmup_steps: int):
+    """The training run's vector env (``train.train.run`` builds it so), on ``version`` and ``OBJECT``."""
+    from train.train import env_wrappers, make_vec_env_for
 
-    config = dict(hyperparams, env_kwargs={**(hyperparams.get("env_kwargs") or {}), "object": OBJECT})
-    env = make_vec_env_for(config, seed)
+    env_kwargs = {**(hyperparams.get("env_kwargs") or {}), "object": OBJECT, "version": version}
+    env = make_vec_env_for(dict(hyperparams, env_kwargs=env_kwargs), seed, settings["n_workers"],
+                           env_wrappers(hyperparams, settings))
     env.reset()
-    for _ in range(WARMUP_STEPS):
+    for _ in range(warmup_steps):
         env.step(np.zeros(env.num_envs, dtype=np.int64))
     return env
 
 
-def run_train_bench(seed: int = 0) -> dict:
+def run_train_bench(seed: int = 0, version: int = LATEST_VERSION, quick: bool = False) -> dict:
     """The figures of the module docstring."""
     import torch
     from stable_baselines3.common.logger import Logger
@@ -55,33 +65,36 @@ def run_train_bench(seed: int = 0) -> dict:
 
     torch.set_num_threads(1)  # as train.train
     hyperparams, settings = load_config("ppo")
-    if hyperparams["n_steps"] * hyperparams["n_envs"] != ROUND_STEPS:
-        raise ValueError(f"ppo.yml: n_steps x n_envs must be ROUND_STEPS={ROUND_STEPS} for one update per round")
-    alone, learning = _make_env(hyperparams, seed), _make_env(hyperparams, seed)
-    model = build_model("ppo", hyperparams, settings, learning, seed)
-    model.set_logger(Logger(folder=None, output_formats=[]))  # nothing written to disk
+    n_rounds, warmup_steps = (QUICK_ROUNDS, QUICK_WARMUP_STEPS) if quick else (ROUNDS, WARMUP_STEPS)
+    if quick:
+        settings = dict(settings, normalize_episodes=QUICK_NORMALIZE_EPISODES, n_workers=QUICK_WORKERS)
+        hyperparams = dict(hyperparams, n_envs=QUICK_ENVS, n_steps=QUICK_N_STEPS, batch_size=QUICK_ENVS * QUICK_N_STEPS)
+    round_steps = int(hyperparams["n_steps"]) * int(hyperparams["n_envs"])  # one rollout and its update
     rng = np.random.default_rng(seed)
     rollout_fraction: list[float] = []
+    with ExitStack() as cleanup:  # both envs' worker processes end, however the section ends
+        alone = _make_env(hyperparams, settings, seed, version, warmup_steps)
+        cleanup.callback(alone.close)
+        learning = _make_env(hyperparams, settings, seed, version, warmup_steps)
+        cleanup.callback(learning.close)
+        model = build_model("ppo", hyperparams, settings, learning, seed)
+        model.set_logger(Logger(folder=None, output_formats=[]))  # nothing written to disk
 
-    def step_alone() -> float:
-        start = time.perf_counter()
-        for _ in range(ROUND_STEPS // alone.num_envs):
-            alone.step((rng.random(alone.num_envs) < settings["release_prior"]).astype(np.int64))
-        return ROUND_STEPS / (time.perf_counter() - start)
+        def step_alone() -> float:
+            start = time.perf_counter()
+            for _ in range(round_steps // alone.num_envs):
+                alone.step((rng.random(alone.num_envs) < settings["release_prior"]).astype(np.int64))
+            return round_steps / (time.perf_counter() - start)
 
-    def learn() -> float:
-        clock, steps_before = rollout_timer(), model.num_timesteps
-        start = time.perf_counter()
-        model.learn(ROUND_STEPS, callback=clock, reset_num_timesteps=False)
-        wall_s = time.perf_counter() - start
-        rollout_fraction.append(clock.rollout_s / wall_s)
-        return (model.num_timesteps - steps_before) / wall_s
+        def learn() -> float:
+            clock, steps_before = rollout_timer(), model.num_timesteps
+            start = time.perf_counter()
+            model.learn(round_steps, callback=clock, reset_num_timesteps=False)
+            wall_s = time.perf_counter() - start
+            rollout_fraction.append(clock.rollout_s / wall_s)
+            return (model.num_timesteps - steps_before) / wall_s
 
-    try:
-        rounds = interleaved_rounds({"vector": step_alone, "ppo": learn}, ROUNDS)
-    finally:
-        alone.close()
-        learning.close()
+        rounds = interleaved_rounds({"vector": step_alone, "ppo": learn}, n_rounds)
     rate = fastest(rounds)
     fastest_learn = int(np.argmax(rounds["ppo"]))
     return {"vector_env_steps_per_s": rate["vector"], "ppo_train_steps_per_s": rate["ppo"],

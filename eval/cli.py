@@ -1,7 +1,8 @@
 """The ``handover`` command: one entry point, one subcommand per job.
 
     handover figure position-vs-effort --out DIR   Fig. 1 (PNG + position_vs_effort.json)
-    handover bench --out DIR                       inner-loop cost against the raw physics
+    handover bench --out DIR [--quick]             the costs: inner loop, env, GMM, vector envs, harness, training
+    handover holding --out DIR                     the holding table of Sec. III-A (holding.json)
     handover sensor-report --out DIR               BioTac estimate against the true contact forces
     handover eval --suite NAME --policy A,B --out DIR   policies over a suite (summary.json, .md)
     handover collect / fit-gmm / tune              the GMM-Bayes model and the baselines' thresholds
@@ -12,7 +13,8 @@
     handover train --algo ppo --seed 0 --out DIR   train a learned agent (train/train.py; classifier too)
     handover compare --out DIR                     agents against every baseline on the held-out suites
 
-Parsing is argparse's; each subcommand's work lives in its own module.
+Parsing is argparse's; each subcommand's work lives in its own module.  ``--version N`` (figure,
+bench, holding, sensor-report, paper) picks the world's version, default the env's latest.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ def _figure(args: argparse.Namespace) -> dict:
 
     writers = {"position-vs-effort": write_fig1, "rotation-forces": write_rotation_forces,
                "rotation-then-pull": write_rotation_then_pull}
-    return writers[args.name](args.out)
+    return writers[args.name](args.out, version=args.version)
 
 
 def _eval(args: argparse.Namespace) -> dict:
@@ -63,16 +65,31 @@ def _tune(args: argparse.Namespace) -> dict:
     return tune(args.out, workers=args.workers)
 
 
-def _bench(args: argparse.Namespace) -> dict:
+def _bench(args: argparse.Namespace) -> tuple[str, int]:
+    """One line per section (its status and wall time) and the file's path; exit code 1 when a
+    section failed (its error is in bench.json, the other sections' figures too)."""
     from eval.bench import write_bench
 
-    return write_bench(args.out)
+    result = write_bench(args.out, quick=args.quick, version=args.version)
+    lines = [f"handover bench on world v{result['version']}{' (quick)' if result['quick'] else ''}: "
+             f"{result['wall_s']:.0f} s"]
+    for name, section in result["sections"].items():
+        detail = f"{section['wall_s']:.1f} s" if section["status"] == "ok" else section["error"]
+        lines.append(f"  {name}: {section['status']} ({detail})")
+    failed = [name for name, section in result["sections"].items() if section["status"] != "ok"]
+    return "\n".join(lines + [f"Figures: {Path(args.out) / 'bench.json'}"]), 1 if failed else 0
+
+
+def _holding(args: argparse.Namespace) -> dict:
+    from eval.holding import write_holding
+
+    return write_holding(args.out, version=args.version)
 
 
 def _sensor_report(args: argparse.Namespace) -> dict:
     from eval.sensor_report import write_sensor_report
 
-    return write_sensor_report(args.out)
+    return write_sensor_report(args.out, version=args.version)
 
 
 def _make_suites(args: argparse.Namespace) -> dict:
@@ -102,9 +119,9 @@ def _paper(args: argparse.Namespace) -> str:
     ``paper`` suite) and the report's path; every other figure is in the report."""
     from eval.report import write_paper_report
 
-    figures = write_paper_report(args.out)
-    lines = ["The paper experiment (Sec. III-B, the paper suite; the paper: GMM-Bayes 20 handovers of 20, "
-             "no false release)", "", "| policy | handovers | false releases | episodes |", "| --- | --- | --- | --- |"]
+    figures = write_paper_report(args.out, version=args.version)
+    lines = [f"The paper experiment (Sec. III-B, the paper suite, world v{figures['version']}; the paper: "
+             "GMM-Bayes 20 handovers of 20, no false release)", "", "| policy | handovers | false releases | episodes |", "| --- | --- | --- | --- |"]
     lines += [f"| {name} | {st['handovers']} | {st['false_releases']} | {st['episodes']} |"
               for name, st in figures["paper_suite"].items()]
     return "\n".join(lines + ["", f"Report: {figures['report']}"])
@@ -134,6 +151,13 @@ def _compare(args: argparse.Namespace) -> dict:
     return {"report": str(Path(args.out) / "comparison.md"), "suites": result["suites"]}
 
 
+def _add_version(parser: argparse.ArgumentParser) -> None:
+    from handover_gym.versions import LATEST_VERSION, VERSIONS
+
+    parser.add_argument("--version", type=int, default=LATEST_VERSION,
+                        help=f"the world's version ({', '.join(map(str, VERSIONS))}; default {LATEST_VERSION}, the env's latest)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from baselines import BASELINES
     from handover_gym.suites import SUITES
@@ -143,12 +167,20 @@ def build_parser() -> argparse.ArgumentParser:
     fig = sub.add_parser("figure", help="reproduce one of the paper's figures")
     fig.add_argument("name", choices=FIGURES)
     fig.add_argument("--out", type=Path, required=True, help="output directory")
+    _add_version(fig)
     fig.set_defaults(run=_figure)
-    bench = sub.add_parser("bench", help="measure the inner loop against the raw physics")
-    bench.add_argument("--out", type=Path, required=True, help="output directory")
+    bench = sub.add_parser("bench", help="measure the inner loop, the env, the vector envs, the harness and training")
+    bench.add_argument("--out", type=Path, required=True, help="output directory (bench.json, written section by section)")
+    bench.add_argument("--quick", action="store_true", help="a few short rounds of every section (a check, not figures)")
+    _add_version(bench)
     bench.set_defaults(run=_bench)
+    holding = sub.add_parser("holding", help="the holding table (Sec. III-A): every paper object through every non-pull event")
+    holding.add_argument("--out", type=Path, required=True, help="output directory (holding.json)")
+    _add_version(holding)
+    holding.set_defaults(run=_holding)
     sensor = sub.add_parser("sensor-report", help="BioTac estimate (Eq. 1-2) against the true contact forces")
     sensor.add_argument("--out", type=Path, required=True, help="output directory")
+    _add_version(sensor)
     sensor.set_defaults(run=_sensor_report)
     ev = sub.add_parser("eval", help="run release policies over a scenario suite")
     ev.add_argument("--suite", required=True, help=f"a suite name ({', '.join(SUITES)}) or a JSON file of scenarios")
@@ -214,13 +246,15 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.set_defaults(run=_compare)
     paper = sub.add_parser("paper", help="run the paper experiment and write its report")
     paper.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
+    _add_version(paper)
     paper.set_defaults(run=_paper)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run a subcommand and print its figures as JSON (a subcommand that returns text, as ``paper``
-    does, prints the text).  A user error (bad input: ValueError; a file that cannot be read,
+    does, prints the text; one that returns (text, exit code), as ``bench`` does, prints the text
+    and exits with the code).  A user error (bad input: ValueError; a file that cannot be read,
     written or locked, or a worker process lost: OSError) prints one line naming it and exits with
     2, argparse's code for a bad command line; anything else is a bug and keeps its traceback."""
     args = build_parser().parse_args(argv)
@@ -229,12 +263,13 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as err:
         print(f"handover {args.command}: error: {err}", file=sys.stderr)
         return USAGE_ERROR_EXIT
+    figures, code = figures if isinstance(figures, tuple) else (figures, 0)
     if isinstance(figures, str):
         print(figures)
     else:
         json.dump(figures, sys.stdout, indent=2)
         sys.stdout.write("\n")
-    return 0
+    return code
 
 
 if __name__ == "__main__":

@@ -14,7 +14,8 @@ person's fingertip (the probe of ``world``, a 7 mm sphere whose motion is prescr
 
 The effort controller is fed by the BioTac estimate (``sensing``), as on the real hand; the force
 plotted and compared is the true contact force on the skin.  A third run with the effort
-controller's feedback gain K = 0 shows the effect of the paper's feedback term.
+controller's feedback gain K = 0 shows the effect of the paper's feedback term.  The BioTac is the
+one of the world's ``version`` (its shear model; default the env's latest); no person takes part.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from handover_gym.control import EffortController, PositionController
 from handover_gym.sensing import BioTacForceSource, OracleForceSource
 from handover_gym.scenarios import min_jerk
 from handover_gym.tripod import PREGRASP_POSTURE_RAD
+from handover_gym.versions import LATEST_VERSION, world_version
 from handover_gym.world import PAD_NORMAL_E, PAD_POINT_E, PROBE_RADIUS_M, TIMESTEP_S, World
 
 FINGER = 1  # the first finger (j = 2 in the paper's numbering)
@@ -83,14 +85,14 @@ def _press_to_preload(world: World) -> np.ndarray:
     return -outward_W
 
 
-def run_fig1(effort_gain: float = 0.3, seed: int = 0) -> Fig1Result:
+def run_fig1(effort_gain: float = 0.3, seed: int = 0, version: int = LATEST_VERSION) -> Fig1Result:
+    feedback = BioTacForceSource(world_version(version).biotac_params())
     world = World(with_probe=True)
     probe_id = world.model.body("probe").mocapid[0]
     nstep = round(CONTROL_PERIOD_S / TIMESTEP_S)
     n_samples = round((PUSH_DURATION_S + 2 * SETTLE_S) / CONTROL_PERIOD_S)
     time_s = np.arange(1, n_samples + 1) * CONTROL_PERIOD_S
     truth = OracleForceSource()
-    feedback = BioTacForceSource()
     forces: dict[str, np.ndarray] = {}
     for label in ("position", "effort", "effort_no_feedback"):
         feedback.reset(world, np.random.default_rng(seed))
@@ -117,7 +119,7 @@ def run_fig1(effort_gain: float = 0.3, seed: int = 0) -> Fig1Result:
     return Fig1Result(time_s, forces)
 
 
-def write_fig1(out_dir: Path) -> dict:
+def write_fig1(out_dir: Path, version: int = LATEST_VERSION) -> dict:
     """Run the experiment; write ``position_vs_effort.png`` and ``position_vs_effort.json``."""
     import matplotlib
 
@@ -125,7 +127,7 @@ def write_fig1(out_dir: Path) -> dict:
     import matplotlib.pyplot as plt
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    result = run_fig1()
+    result = run_fig1(version=version)
     peaks = result.peaks_N
     summary = {
         "peak_force_position_N": peaks["position"],
@@ -135,6 +137,8 @@ def write_fig1(out_dir: Path) -> dict:
         "preload_N": PRELOAD_N,
         "push_depth_m": PUSH_DEPTH_M,
         "finger": "first",
+        "version": version,
+        "shear_model": world_version(version).biotac_params().shear_model,
     }
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     styles = {"position": ("position control", "tab:red"), "effort": ("effort control", "tab:blue"),
@@ -145,7 +149,8 @@ def write_fig1(out_dir: Path) -> dict:
     ax.axvspan(SETTLE_S, SETTLE_S + PUSH_DURATION_S, color="0.9", label="perturbation")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("first-finger force |f| (N)")
-    ax.set_title(f"Fig. 1: position vs effort control (ratio {summary['ratio']:.2f})")
+    ax.set_title(f"Fig. 1: position vs effort control (ratio {summary['ratio']:.2f}; "
+                 f"BioTac shear model {summary['shear_model']}, world v{version})", fontsize=9)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(out_dir / "position_vs_effort.png", dpi=120)

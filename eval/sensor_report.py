@@ -12,16 +12,18 @@ force on that skin:
   the BioTac skin capsule at each contact, summed over the skin's contacts): the Eq. 1-2 estimate
   assumes a normal force (paper Sec. II-B), so its errors grow with it.
 
-The whole run is made once per BioTac shear model (``biotac.SHEAR_MODELS``: "patch_shift", the
-ShadowHandover-v1 sensor, and "skin_stretch").  ``DIR/sensor_report.json`` holds, for the default
-model, per finger the median and 90th percentile of the direction error and the median of the
+The sessions are the world of ``version`` (default the env's latest: its receiver; v1's holds the
+object differently under a pull).  The whole run is made once per BioTac shear model
+(``biotac.SHEAR_MODELS``: "patch_shift", the ShadowHandover-v1 sensor, and "skin_stretch", v2's).
+``DIR/sensor_report.json`` says which version it ran (``version``, ``world``) and holds, for that
+version's shear model (``shear_model``), per finger the median and 90th percentile of the direction error and the median of the
 relative magnitude error (and its median absolute value), with the number of samples; under
 ``shear``, for every model, the same errors binned by the tangential fraction, and the pull's
 load-change share: of the change in the true load f_L = Σ_j f_j (palm frame) from before the pull
 to the end of its ramp, the part the estimate's change shows (its projection on the true change,
 and the ratio of the two norms; the issue measured 11-54 % for the latter on v1).
 ``DIR/sensor_estimate_vs_truth.png`` plots one finger's estimate against the truth over one
-episode (default model); ``DIR/sensor_shear_response.png`` the binned errors of both models.
+episode (the version's model); ``DIR/sensor_shear_response.png`` the binned errors of both models.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from handover_gym.objects import PAPER_SHAPES, ObjectSpec
 from handover_gym.scenarios import TORQUE_EVENTS, PerturbationEvent
 from handover_gym.sensing import BioTacForceSource
 from handover_gym.session import GraspSession
+from handover_gym.versions import LATEST_VERSION, world_version
 
 REPORT_EVENTS = ("rotate_cw", "rotate_ccw", "lateral_left", "lateral_right", "push", "up", "down", "pull")
 EPISODE_S = 2.5
@@ -149,12 +152,13 @@ class ModelRun(NamedTuple):
     example: EpisodeTrace  # cube, clockwise rotation
 
 
-def run_model(shear_model: str, seed: int = 0) -> ModelRun:
-    """Every paper object through every report event with the BioTac under ``shear_model``."""
+def run_model(shear_model: str, seed: int = 0, version: int = LATEST_VERSION) -> ModelRun:
+    """Every paper object through every report event with the BioTac under ``shear_model``, on the
+    world (the receiver) of ``version``."""
     estimated, true, fraction, pulls = [], [], [], {}
     example = None
     for shape in PAPER_SHAPES:
-        session = GraspSession(ObjectSpec(shape=shape),
+        session = GraspSession(ObjectSpec(shape=shape), version=version,
                                force_source=BioTacForceSource(BioTacParams(shear_model=shear_model)))
         for k, event_type in enumerate(REPORT_EVENTS):
             trace = run_episode(session, event_type, seed + k)
@@ -179,25 +183,29 @@ def _shear_summary(run: ModelRun) -> dict:
     }
 
 
-def run_sensor_report(seed: int = 0) -> tuple[dict, dict[str, ModelRun]]:
+def run_sensor_report(seed: int = 0, version: int = LATEST_VERSION) -> tuple[dict, dict[str, ModelRun]]:
     """The report (see the module docstring) and each shear model's run."""
-    runs = {model: run_model(model, seed) for model in SHEAR_MODELS}
-    default = runs[BioTacParams().shear_model]
+    world = world_version(version)
+    runs = {model: run_model(model, seed, version) for model in SHEAR_MODELS}
+    shear_model = world.biotac_params().shear_model
+    default = runs[shear_model]
     report = {
+        "version": version,
+        "world": f"world v{version} ({world.describe()})",
         "fingers": {finger: error_statistics(default.estimated_B[:, j], default.true_B[:, j])
                     for j, finger in enumerate(BIOTAC_FINGERS)},
         "all_fingers": error_statistics(default.estimated_B.reshape(-1, 3), default.true_B.reshape(-1, 3)),
         "episodes": len(PAPER_SHAPES) * len(REPORT_EVENTS),
         "objects": list(PAPER_SHAPES),
         "events": list(REPORT_EVENTS),
-        "shear_model": BioTacParams().shear_model,
+        "shear_model": shear_model,
         "shear": {"tangential_fraction_bins": list(TANGENTIAL_FRACTION_BINS),
                   "models": {model: _shear_summary(run) for model, run in runs.items()}},
     }
     return report, runs
 
 
-def _plot_example(plt, trace: EpisodeTrace, path: Path) -> None:
+def _plot_example(plt, trace: EpisodeTrace, world: str, path: Path) -> None:
     finger = 1  # the first finger
     fig, axes = plt.subplots(4, 1, figsize=(7, 7), sharex=True)
     labels = ("$^Bf_x$", "$^Bf_y$", "$^Bf_z$", "$|f|$")
@@ -209,17 +217,17 @@ def _plot_example(plt, trace: EpisodeTrace, path: Path) -> None:
                         np.linalg.norm(trace.true_B[:, finger], axis=1))
         ax.plot(trace.time_s, tru, color="black", label="true")
         ax.plot(trace.time_s, est, color="tab:orange", label="BioTac estimate (Eq. 1-2)")
-        ax.axvspan(EVENT_START_S, EVENT_START_S + EVENT_DURATION_S, color="0.92")
+        ax.axvspan(EVENT_START_S, EVENT_START_S + EVENT_DURATION_S, color="0.92", label="clockwise rotation")
         ax.set_ylabel(f"{labels[k]} (N)")
     axes[0].legend(loc="upper right", fontsize=8)
-    axes[0].set_title("First finger, cube, clockwise rotation (shaded): estimate vs truth")
+    axes[0].set_title(f"First finger, cube, clockwise rotation (shaded): estimate vs truth\n{world}", fontsize=10)
     axes[-1].set_xlabel("time (s)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def _plot_shear_response(plt, shear: dict, path: Path) -> None:
+def _plot_shear_response(plt, shear: dict, world: str, path: Path) -> None:
     bins = shear["tangential_fraction_bins"]
     centres = [0.5 * (low + high) for low, high in zip(bins[:-1], bins[1:])]
     fig, (ax_dir, ax_mag) = plt.subplots(1, 2, figsize=(10, 4))
@@ -241,21 +249,22 @@ def _plot_shear_response(plt, shear: dict, path: Path) -> None:
     ax_mag.set_xlabel("tangential fraction of the true force, |f_t| / |f|")
     ax_mag.set_ylabel("median relative magnitude error")
     ax_mag.legend(fontsize=7)
-    fig.suptitle("BioTac Eq. 1-2 estimate vs the tangential part of the load (paper objects, every event)")
+    fig.suptitle("BioTac Eq. 1-2 estimate vs the tangential part of the load (paper objects, every event)\n"
+                 f"both shear models, the receiver of {world}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def write_sensor_report(out_dir: Path) -> dict:
+def write_sensor_report(out_dir: Path, version: int = LATEST_VERSION) -> dict:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    report, runs = run_sensor_report()
-    _plot_example(plt, runs[report["shear_model"]].example, out_dir / "sensor_estimate_vs_truth.png")
-    _plot_shear_response(plt, report["shear"], out_dir / "sensor_shear_response.png")
+    report, runs = run_sensor_report(version=version)
+    _plot_example(plt, runs[report["shear_model"]].example, report["world"], out_dir / "sensor_estimate_vs_truth.png")
+    _plot_shear_response(plt, report["shear"], report["world"], out_dir / "sensor_shear_response.png")
     (out_dir / "sensor_report.json").write_text(json.dumps(report, indent=2) + "\n")
     return report

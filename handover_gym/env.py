@@ -18,37 +18,18 @@ from handover_gym.grasp import GraspBank
 from handover_gym.objects import ObjectSpec
 from handover_gym.observations import DEFAULT_WINDOW, ObservationBuilder, observation_shape
 from handover_gym.outcome import FORCE_LIMIT_N, OutcomeTracker
-from handover_gym.person import Person, PersonV2
-from handover_gym.scenarios import (NOISE_SCALE_RANGE, PATIENCE_S, SAMPLER_V2, SamplerRanges, Scenario, check_number,
-                                    sample)
+from handover_gym.scenarios import NOISE_SCALE_RANGE, PATIENCE_S, SamplerRanges, Scenario, check_number, sample
 from handover_gym.sensing import FORCE_SOURCES, BioTacForceSource, make_force_source
 from handover_gym.session import CONTROLLERS, GraspSession
+# the version table lives in ``versions`` (below the session, which takes its defaults from it);
+# ``env.VERSIONS`` stays importable from here
+from handover_gym.versions import LATEST_VERSION, VERSIONS, world_version  # noqa: F401
 from handover_gym.world import PhysicsInstability
 
 _PLAIN_ACTION_TYPES = (int, np.int64, np.int32)
 RESET_OPTION_KEYS = ("scenario",)
 MAX_RENDER_PIXELS = 4096  # a 4K frame (renders with EGL); a typo such as 48000 fails here, not deep in GL
 DEFAULT_CAMERA = {"distance": 0.42, "azimuth": 145.0, "elevation": -20.0, "lookat": np.array([0.03, -0.08, 0.43])}
-
-
-@dataclass(frozen=True)
-class WorldVersion:
-    """What a version of the env fixes (see Version History): the person's model, the default
-    training distribution, and the BioTac model's settings beyond the scenario's noise and drift."""
-
-    person_model: type[Person]
-    sampler: SamplerRanges
-    biotac: dict = dataclasses.field(default_factory=dict)  # extra ``BioTacParams`` fields
-
-
-# The version table: ``ShadowHandover-vN`` is ``ShadowHandoverEnv(version=N)``; a version, once
-# released, is never changed (a test pins a v1 episode bit for bit).
-# v2's BioTac responds to shear as the real one does (issue 18 item 3, ``biotac``: "skin_stretch");
-# v1's keeps its "patch_shift" response, the default.
-VERSIONS = {1: WorldVersion(Person, SamplerRanges()),
-            2: WorldVersion(PersonV2, SAMPLER_V2, {"shear_model": "skin_stretch"})}
-LATEST_VERSION = 2
-
 
 REWARD_RANGE = (-100.0, 100.0)  # any sensible scale; finite, so that returns stay numbers
 PATIENCE_RANGE_S = (0.1, 10.0)
@@ -220,8 +201,7 @@ class ShadowHandoverEnv(gym.Env):
                  controller: str = "effort", force_source: str = "biotac", noise_scale: float = 1.0,
                  sampler=None, reward=None, patience_s: float = PATIENCE_S, force_limit_N: float = FORCE_LIMIT_N,
                  grasp_bank_size: int = 4, render_mode: str | None = None, width: int = 480, height: int = 480):
-        if isinstance(version, bool) or version not in VERSIONS:
-            raise ValueError(f"version must be one of {list(VERSIONS)}, got {version!r}")
+        world = world_version(version)  # checked first
         if controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         if force_source not in FORCE_SOURCES:
@@ -246,7 +226,7 @@ class ShadowHandoverEnv(gym.Env):
         self.observation_mode, self.window = observation, window
         self.controller_name, self.force_source_name = controller, force_source
         self.noise_scale, self.patience_s, self.force_limit_N = float(noise_scale), float(patience_s), float(force_limit_N)
-        self.version, self._world_version = version, VERSIONS[version]
+        self.version, self._world_version = version, world
         self.sampler = _spec_from(SamplerRanges, sampler, "sampler", self._world_version.sampler)
         self.reward_spec = _spec_from(RewardSpec, reward, "reward")
         self.observations = ObservationBuilder(observation, window)
@@ -400,8 +380,7 @@ class ShadowHandoverEnv(gym.Env):
 
     def _session_for(self, obj: ObjectSpec) -> GraspSession:
         return self._sessions.get_or_build(
-            obj, lambda: GraspSession(obj, controller=self.controller_name, force_source="oracle",
-                                      person_model=self._world_version.person_model))
+            obj, lambda: GraspSession(obj, controller=self.controller_name, force_source="oracle", version=self.version))
 
     def _force_source_for(self, scenario: Scenario):
         """The env's force source with the scenario's sensor noise and drift (times ``noise_scale``).

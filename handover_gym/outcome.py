@@ -63,7 +63,7 @@ class Outcome:
     object_fell: bool  # below its place with nobody holding it
     pulled_out: bool  # the person drew the object out of fingers that never opened
     drop_cause: str | None  # for a drop: one of DROP_CAUSES
-    person_load_share: float | None  # at the release: the person's vertical support / the weight
+    person_load_share: float | None  # at the release: the share of the weight the person carries, in [0, 1]
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -122,8 +122,9 @@ class OutcomeTracker:
         return self.pull is not None and t >= self.pull.start
 
     def on_release(self, t: float, person_load_share: float) -> None:
-        """The hand lets go at ``t``; ``person_load_share``: the person's vertical support of the
-        object over its weight at that moment (ground truth, for the report)."""
+        """The hand lets go at ``t``; ``person_load_share``: the share of the object's weight the
+        person carries at that moment, in [0, 1] (``GraspSession.person_load_share``; ground truth,
+        for the report)."""
         self.release_time_s = t
         self.released_during_pull = self.pull_in_progress(t)
         self.load_share_at_release = person_load_share

@@ -21,6 +21,7 @@ from handover_gym.grasp import GraspBank, GraspParams, close_grasp
 from handover_gym.objects import ObjectSpec
 from handover_gym.person import Person
 from handover_gym.scenarios import PerturbationEvent
+from handover_gym.versions import LATEST_VERSION, world_version
 from handover_gym.world import TIMESTEP_S, World
 
 CONTROLLERS = ("effort", "position")
@@ -51,27 +52,32 @@ class HoldStats:
 
 
 class GraspSession:
-    """World + controller + force source + person: the inner loop of one episode."""
+    """World + controller + force source + person: the inner loop of one episode.
+
+    ``version`` (``versions.VERSIONS``, default the latest) gives the defaults: the receiver
+    (``person_model=None``) and the BioTac's settings of ``force_source="biotac"`` are that
+    version's, as in ``ShadowHandoverEnv(version=...)``."""
 
     def __init__(self, obj: ObjectSpec = ObjectSpec(), controller: str = "effort",
                  force_source: str | ForceSource = "biotac", effort_gain: float = 0.3,
                  posture_stiffness: float = 0.6,
                  grasp_params: GraspParams = GraspParams(), world: World | None = None,
-                 person_model: type[Person] = Person):
+                 person_model: type[Person] | None = None, version: int = LATEST_VERSION):
+        world_settings = world_version(version)
         if controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         self.world = world if world is not None else World(obj)
         self.controller_name = controller
-        self.force_source = make_force_source(force_source) if isinstance(force_source, str) else force_source
+        self.version = version
+        self.force_source = (make_force_source(force_source, world_settings.biotac_params())
+                             if isinstance(force_source, str) else force_source)
         self.effort = EffortController(gain=effort_gain, posture_stiffness=posture_stiffness)
         self.servo = PositionController()
         self.grasp_params = grasp_params
         self.nstep = round(CONTROL_PERIOD_S / TIMESTEP_S)
-        # ``Person`` (v1's receiver, kept the default for the experiments that build a session
-        # themselves) or ``person.PersonV2`` (v2's; the env passes its version's)
-        self.person_model = person_model
-        person_model.configure_world(self.world)
-        self.person = person_model(self.world, ())
+        self.person_model = world_settings.person_model if person_model is None else person_model
+        self.person_model.configure_world(self.world)
+        self.person = self.person_model(self.world, ())
         self.t0 = 0.0
         self.released_at_s: float | None = None
         self.settled_object_pos_B = np.zeros(3)
@@ -153,10 +159,13 @@ class GraspSession:
             stats.lost_contact_samples += 1
 
     def person_load_share(self) -> float:
-        """The person's share of the object's load now: the vertical force their grip exerts on it
-        over its weight (the load force of Mason & MacKenzie 2005: the giver's and the receiver's
-        vertical support add up to the weight when the object is still)."""
-        return float(self.world.grip_force_W()[2]) / self.person.weight_N
+        """The share of the object's weight the person carries now, in [0, 1]: the upward force of
+        their grip over the weight (the load force of Mason & MacKenzie 2005: the giver's and the
+        receiver's vertical support add up to the weight when the object is still), bounded by
+        what a share is: a grip pushing down carries none of it (0), a grip lifting more than the
+        weight, the fingers holding the object down against it, carries all of it (1)."""
+        support = float(self.world.grip_force_W()[2]) / self.person.weight_N
+        return min(max(support, 0.0), 1.0)
 
     def run(self, duration_s: float) -> HoldStats:
         for _ in range(round(duration_s / CONTROL_PERIOD_S)):
