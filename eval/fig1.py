@@ -126,6 +126,7 @@ def write_fig1(out_dir: Path, version: int = LATEST_VERSION) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    world_version(version)  # a bad version fails before anything is written
     out_dir.mkdir(parents=True, exist_ok=True)
     result = run_fig1(version=version)
     peaks = result.peaks_N

@@ -71,11 +71,12 @@ def event_marks(scenario: Scenario) -> list[dict]:
     return [{"type": e.type, "start_s": e.start, "end_s": e.start + e.duration} for e in scenario.events]
 
 
-def _plot(time_s, forces, frame: str, marks: list[dict], release_s: float | None, title: str, out_png: Path,
-          references=None) -> None:
-    """Three panels (one per finger) of the three force components; the events' spans as bands, the
-    pull's onset and the release as vertical lines, ``references`` (3, 3) as dotted lines; one legend
-    to the right of the panels names every one of them."""
+def plot_forces(time_s, forces, frame: str, marks: list[dict], release_s: float | None, title: str,
+                references=None):
+    """The figure (matplotlib ``Figure``): three panels (one per finger) of the three force
+    components; the events' spans as bands, the pull's onset and the release as vertical lines,
+    ``references`` (3, 3) as dotted lines; one legend, to the right of the panels, names every one
+    of them (each artist drawn carries its legend entry's text as its ``gid``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -83,35 +84,42 @@ def _plot(time_s, forces, frame: str, marks: list[dict], release_s: float | None
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
+    components = [f"${frame}f_{axis}$ (BioTac estimate)" for axis in "xyz"]
+    reference = "reference $\\bar F$ (settled grasp),\ndotted in each component's colour"
+    spans = {id(mark): f"{EVENT_NAMES[mark['type']]},\n{mark['start_s']:.2f}–{mark['end_s']:.2f} s" for mark in marks}
+    onsets = {id(mark): f"pull onset, {mark['start_s']:.2f} s" for mark in marks if mark["type"] == "pull"}
+    released = None if release_s is None else f"release, {release_s:.2f} s"
     fig, axes = plt.subplots(3, 1, figsize=(9.5, 7), sharex=True, layout="constrained")
     for j, ax in enumerate(axes):
         for mark in marks:
-            ax.axvspan(mark["start_s"], mark["end_s"], color=BAND_COLOURS[mark["type"]], zorder=0)
-            if mark["type"] == "pull":
-                ax.axvline(mark["start_s"], color="tab:orange", linewidth=1.5)
+            ax.axvspan(mark["start_s"], mark["end_s"], color=BAND_COLOURS[mark["type"]], zorder=0, gid=spans[id(mark)])
+            if id(mark) in onsets:
+                ax.axvline(mark["start_s"], color="tab:orange", linewidth=1.5, gid=onsets[id(mark)])
         for k in range(3):
-            ax.plot(time_s, forces[:, j, k], color=AXIS_COLOURS[k], linewidth=1.2)
+            ax.plot(time_s, forces[:, j, k], color=AXIS_COLOURS[k], linewidth=1.2, gid=components[k])
             if references is not None:
-                ax.axhline(references[j, k], color=AXIS_COLOURS[k], linestyle=":", linewidth=1)
-        if release_s is not None:
-            ax.axvline(release_s, color="black", linestyle="--", linewidth=1.2)
+                ax.axhline(references[j, k], color=AXIS_COLOURS[k], linestyle=":", linewidth=1, gid=reference)
+        if released is not None:
+            ax.axvline(release_s, color="black", linestyle="--", linewidth=1.2, gid=released)
         ax.set_ylabel(f"{FINGER_LABELS[j]} (N)")
-    handles = [Line2D([], [], color=AXIS_COLOURS[k], label=f"${frame}f_{axis}$ (BioTac estimate)")
-               for k, axis in enumerate("xyz")]
+    handles = [Line2D([], [], color=AXIS_COLOURS[k], label=components[k]) for k in range(3)]
     if references is not None:
-        handles.append(Line2D([], [], color="0.3", linestyle=":", label="reference $\\bar F$ (settled grasp),\n"
-                              "dotted in each axis' colour"))
+        handles.append(Line2D([], [], color="0.3", linestyle=":", label=reference))
     for mark in marks:
-        span = f"{EVENT_NAMES[mark['type']]},\n{mark['start_s']:.2f}–{mark['end_s']:.2f} s"
-        handles.append(Patch(color=BAND_COLOURS[mark["type"]], label=span))
-        if mark["type"] == "pull":
-            handles.append(Line2D([], [], color="tab:orange", linewidth=1.5,
-                                  label=f"pull onset, {mark['start_s']:.2f} s"))
-    if release_s is not None:
-        handles.append(Line2D([], [], color="black", linestyle="--", label=f"release, {release_s:.2f} s"))
+        handles.append(Patch(color=BAND_COLOURS[mark["type"]], label=spans[id(mark)]))
+        if id(mark) in onsets:
+            handles.append(Line2D([], [], color="tab:orange", linewidth=1.5, label=onsets[id(mark)]))
+    if released is not None:
+        handles.append(Line2D([], [], color="black", linestyle="--", label=released))
     fig.legend(handles=handles, loc="outside right upper", fontsize=8, frameon=False)
-    fig.suptitle(title, fontsize=10)
+    axes[0].set_title(title, fontsize=10)  # over the panels only: the legend's column stays clear
     axes[-1].set_xlabel("time (s)")
+    return fig
+
+
+def _save(fig, out_png: Path) -> None:
+    import matplotlib.pyplot as plt
+
     fig.savefig(out_png, dpi=110)
     plt.close(fig)
 
@@ -120,13 +128,13 @@ def write_rotation_forces(out_dir: Path, version: int = LATEST_VERSION) -> dict:
     """Fig. 3: ``rotation_forces.png`` and ``rotation_forces.json`` in ``out_dir``."""
     from baselines.rules import NeverRelease
 
+    world = world_label(version)  # a bad version fails before anything is written
     out_dir.mkdir(parents=True, exist_ok=True)
     ep = _episode(FIG3_SCENARIO, NeverRelease(), version)
     marks = event_marks(FIG3_SCENARIO)
-    world = world_label(version)
-    _plot(ep["time_s"], ep["f_B"], "^B", marks, None,
-          f"Fig. 3: base-frame forces of each finger during a clockwise rotation (effort controller)\n{world}",
-          out_dir / "rotation_forces.png", ep["reference_B"])
+    _save(plot_forces(ep["time_s"], ep["f_B"], "^B", marks, None,
+                      f"Fig. 3: base-frame forces of each finger during a clockwise rotation (effort controller)\n{world}",
+                      ep["reference_B"]), out_dir / "rotation_forces.png")
     during = (ep["time_s"] >= ROTATION.start) & (ep["time_s"] <= ROTATION.end)
     deviation = np.linalg.norm(ep["f_B"][during] - ep["reference_B"], axis=2).max(axis=0)
     summary = {"version": version, "world": world, "events": marks,
@@ -142,14 +150,14 @@ def write_rotation_then_pull(out_dir: Path, version: int = LATEST_VERSION) -> di
     """Fig. 5: ``rotation_then_pull.png`` and ``rotation_then_pull.json`` in ``out_dir``."""
     from eval.policies import make_policy
 
+    world = world_label(version)  # a bad version fails before anything is written
     out_dir.mkdir(parents=True, exist_ok=True)
     ep = _episode(FIG5_SCENARIO, make_policy("gmm-bayes"), version)
     outcome = ep["outcome"] or {}
     release = outcome.get("release_time_s")
     marks = event_marks(FIG5_SCENARIO)
-    world = world_label(version)
-    _plot(ep["time_s"], ep["f_E"], "^E", marks, release,
-          f"Fig. 5: fingertip-frame forces, rotation then pull, GMM–Bayes deciding\n{world}",
+    _save(plot_forces(ep["time_s"], ep["f_E"], "^E", marks, release,
+                      f"Fig. 5: fingertip-frame forces, rotation then pull, GMM–Bayes deciding\n{world}"),
           out_dir / "rotation_then_pull.png")
     summary = {"version": version, "world": world, "events": marks, "outcome": ep["outcome"],
                "pull_onset_s": FIG5_SCENARIO.pull.start, "release_time_s": release,

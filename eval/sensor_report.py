@@ -262,6 +262,7 @@ def write_sensor_report(out_dir: Path, version: int = LATEST_VERSION) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    world_version(version)  # a bad version fails before anything is written
     out_dir.mkdir(parents=True, exist_ok=True)
     report, runs = run_sensor_report(version=version)
     _plot_example(plt, runs[report["shear_model"]].example, report["world"], out_dir / "sensor_estimate_vs_truth.png")

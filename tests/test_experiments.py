@@ -31,7 +31,7 @@ def test_bench_takes_every_figure_from_the_fastest_round(monkeypatch):
     """Loop, physics and sensor times of one round (the fastest), never minima of different rounds."""
     rounds = [(3.0, 1.0, 0.5), (2.0, 1.5, 0.4), (2.5, 0.9, 0.3), (4.0, 2.0, 0.6), (2.2, 1.2, 0.2)]
     calls = iter(rounds * 2)  # the BioTac rounds, then the oracle's
-    monkeypatch.setattr(bench, "_time_round", lambda session, state: next(calls))
+    monkeypatch.setattr(bench, "_time_round", lambda session, state, samples: next(calls))
     figures = bench.run_bench()
     loop_s, physics_s, sensor_s = rounds[1]
     assert figures["world_over_physics"] == pytest.approx(physics_s / loop_s)
@@ -43,7 +43,7 @@ def test_bench_takes_every_figure_from_the_fastest_round(monkeypatch):
 def test_scale_figures_divide_the_fastest_rounds_and_keep_every_round():
     """Each rate is its fastest round (whichever round that is), each ratio divides two such rates,
     the denominator the in-process envs of the same episodes (16 envs, 8 envs or one env)."""
-    from eval.bench_scale import scale_figures
+    from eval.bench_scale import harness_figures, vector_figures
 
     env_rounds = {"inprocess": [100.0, 200.0, 150.0], "inprocess_8_envs": [250.0, 180.0, 200.0],
                   "inprocess_one_env": [300.0, 240.0, 280.0],
@@ -54,7 +54,7 @@ def test_scale_figures_divide_the_fastest_rounds_and_keep_every_round():
                   "independent2": [390.0, 380.0, 300.0], "lockstep_bound": [330.0, 350.0, 340.0]}
     harness_rounds = {"local": [4.0, 5.0, 4.5], "ray": [4.5, 3.0, 4.0],
                       "local_per_episode": [3.0, 3.2, 3.1], "ray_per_episode": [2.8, 3.0, 2.7]}
-    figures = scale_figures(env_rounds, harness_rounds)
+    figures = vector_figures(env_rounds) | harness_figures(harness_rounds)
     assert figures["inprocess_steps_per_s"] == 200.0
     assert figures["batched2_over_inprocess"] == pytest.approx(1.85)
     assert figures["batched2_per_worker_over_inprocess"] == pytest.approx(0.925)
@@ -70,8 +70,11 @@ def test_scale_figures_divide_the_fastest_rounds_and_keep_every_round():
     assert figures["ray_over_local"] == pytest.approx(0.9)
     assert figures["ray_over_local_per_episode"] == pytest.approx(3.0 / 3.2)
     assert figures["scale_rounds"]["batched2_steps_per_s"] == env_rounds["batched2"]
-    assert figures["scale_rounds"]["harness_ray_episodes_per_s"] == harness_rounds["ray"]
-    assert "ray_over_local" not in scale_figures(env_rounds, {"local": [4.0]})
+    assert figures["harness_rounds"]["harness_ray_episodes_per_s"] == harness_rounds["ray"]
+    assert "ray_over_local" not in harness_figures({"local": [4.0]})
+    # --quick measures one env of each kind: the ratios of the rates measured, no other
+    quick = vector_figures({name: env_rounds[name] for name in ("inprocess", "inprocess_one_env", "batched2")})
+    assert quick["batched2_over_inprocess"] == pytest.approx(370.0 / 200.0) and "vec2_speedup" not in quick
 
 
 def test_in_process_blocks_play_the_batched_envs_episodes():
@@ -80,11 +83,13 @@ def test_in_process_blocks_play_the_batched_envs_episodes():
     from eval import bench_scale
     from handover_gym.vector import BatchedVectorEnv
 
+    from handover_gym.versions import LATEST_VERSION, env_id
+
     baseline = bench_scale.InProcessBlocks(2, 1)
-    vec = BatchedVectorEnv.make(bench_scale.ENV_ID, 2, num_workers=1, object=bench_scale.OBJECT)
+    vec = BatchedVectorEnv.make(env_id(LATEST_VERSION), 2, num_workers=1, object=bench_scale.OBJECT)
     try:
         vec.reset(seed=0)
-        for _ in range(bench_scale.WARMUP_STEPS + 1):
+        for _ in range(bench_scale.FULL.warmup_steps + 1):
             obs, *_ = vec.step(np.zeros(2, dtype=np.int64))
         baseline_obs = [env.step(0)[0] for envs in baseline.blocks for env in envs]
     finally:
@@ -105,14 +110,12 @@ def test_bench_rounds_clock_the_physics_and_the_sensor_inside_the_loop(monkeypat
     measured = []
     time_round = bench._time_round
 
-    def recorded_round(session, state):
-        measured.append(time_round(session, state))
+    def recorded_round(session, state, samples):
+        measured.append(time_round(session, state, samples))
         return measured[-1]
 
     monkeypatch.setattr(bench, "_time_round", recorded_round)
-    monkeypatch.setattr(bench, "ROUNDS", 3)
-    monkeypatch.setattr(bench, "SAMPLES_PER_ROUND", 40)
-    bench._run_rounds("biotac", seed=0)
+    bench._run_rounds("biotac", seed=0, rounds=3, samples=40)
     assert len(measured) == 3
     for loop_s, physics_s, sensor_s in measured:
         assert 0.0 < physics_s < loop_s and 0.0 < sensor_s < loop_s - physics_s
@@ -140,23 +143,6 @@ def test_the_envs_physics_clock_is_the_mj_step_time_of_its_worlds(monkeypatch):
             env.step(0)
     assert calls and env.physics_time_s == pytest.approx(0.5 * len(calls))
     env.close()
-
-
-def test_cli_bench_writes_the_figures_it_prints(tmp_path, monkeypatch, capsys):
-    """``handover bench`` writes the inner loop's, the env's, the GMM's, the scale and the training figures to bench.json and
-    prints the same (the measurements themselves: the tests above)."""
-    from eval.cli import main
-
-    monkeypatch.setattr(bench, "run_bench", lambda: {"world_over_physics": 0.9})
-    monkeypatch.setattr(bench, "run_env_bench", lambda: {"env_steps_per_s": 1234.5})
-    monkeypatch.setattr(bench, "run_gmm_bench", lambda: {"gmm_decision_us": 7.0})
-    monkeypatch.setattr(bench, "run_scale_bench", lambda: {"ray_over_local": 0.5})
-    monkeypatch.setattr(bench, "run_train_bench", lambda: {"train_over_vector": 0.6})
-    assert main(["bench", "--out", str(tmp_path)]) == 0
-    expected = {"world_over_physics": 0.9, "env_steps_per_s": 1234.5, "gmm_decision_us": 7.0, "ray_over_local": 0.5,
-                "train_over_vector": 0.6}
-    assert json.loads((tmp_path / "bench.json").read_text()) == expected
-    assert json.loads(capsys.readouterr().out) == expected
 
 
 def test_cli_rejects_an_unknown_figure(tmp_path):

@@ -1,12 +1,15 @@
 """Figs. 3 and 5, the eval command on a suite file, and the GMM data pipeline end to end."""
 
 import json
+import re
 import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from eval.paper_figures import write_rotation_forces, write_rotation_then_pull
+from eval.report import fig5_lines
 from handover_gym.scenarios import paper_protocol
 
 
@@ -18,11 +21,58 @@ def test_fig3_forces_stay_near_the_reference_during_a_rotation(tmp_path):
     assert (tmp_path / "rotation_forces.png").stat().st_size > 10_000
 
 
-def test_fig5_gmm_bayes_hands_over_after_a_rotation(tmp_path):
+def test_fig5_gmm_bayes_hands_over_after_a_rotation_and_the_report_says_so_from_its_json(tmp_path):
+    """The report's sentence is computed from the figure's JSON: its release time, latency and
+    onset are the JSON's (the latency the outcome's ``latency_s``, release minus onset; on main the
+    report gave the release time as the delay); the load share at the release is a share, in [0, 1]
+    (it was 1.297); the JSON and the caption name the world it ran on."""
     summary = write_rotation_then_pull(tmp_path)
-    assert summary["outcome"]["status"] == "handover"
-    assert summary["outcome"]["release_time_s"] > summary["pull_onset_s"]
+    on_file = json.loads((tmp_path / "rotation_then_pull.json").read_text())
+    assert on_file == json.loads(json.dumps(summary))
+    outcome = on_file["outcome"]
+    assert outcome["status"] == "handover" and on_file["version"] == 2 and "v2" in on_file["caption"]
+    assert on_file["release_time_s"] == outcome["release_time_s"] > on_file["pull_onset_s"]
+    assert on_file["latency_s"] == outcome["latency_s"]
+    assert on_file["latency_s"] == pytest.approx(on_file["release_time_s"] - on_file["pull_onset_s"])
+    assert 0.0 <= outcome["person_load_share"] <= 1.0
+    assert [e["type"] for e in on_file["events"]] == ["rotate_cw", "pull"]
+    sentence = " ".join(fig5_lines(on_file))
+    released, latency, onset = map(float, re.search(
+        r"released at ([\d.]+) s, ([\d.]+) s after the pull's onset at ([\d.]+) s", sentence).groups())
+    assert (released, latency, onset) == (round(on_file["release_time_s"], 2), round(on_file["latency_s"], 2),
+                                          round(on_file["pull_onset_s"], 2))
     assert (tmp_path / "rotation_then_pull.png").stat().st_size > 10_000
+
+
+def _legend_and_artists(fig):
+    legend = fig.legends[0]
+    labels = {text.get_text() for text in legend.get_texts()}
+    artists = [a for ax in fig.axes for a in (*ax.lines, *ax.patches)]
+    return legend, labels, artists
+
+
+def test_every_line_and_band_of_figs_3_and_5_is_in_the_legend_and_the_legend_covers_no_data():
+    """Each artist drawn (force traces, reference lines, event bands, the pull's onset, the release)
+    names a legend entry, the pull's onset and the release among them; the legend's box overlaps no
+    panel.  (On main: unexplained solid and dotted lines, the legend over the thumb's trace, no
+    onset.)"""
+    from eval.paper_figures import FIG5_SCENARIO, event_marks, plot_forces
+
+    time_s = np.linspace(0.0, 3.0, 301)
+    forces = np.sin(time_s)[:, None, None] * np.ones((1, 3, 3))
+    for references, release in ((np.ones((3, 3)), None), (None, 2.5)):
+        fig = plot_forces(time_s, forces, "^E", event_marks(FIG5_SCENARIO), release, "title", references)
+        fig.canvas.draw()
+        legend, labels, artists = _legend_and_artists(fig)
+        assert artists and all(a.get_gid() in labels for a in artists), [a.get_gid() for a in artists]
+        assert "pull onset, 2.00 s" in labels
+        assert any(label.startswith("clockwise rotation") for label in labels)
+        assert ("release, 2.50 s" in labels) == (release is not None)
+        assert any("reference" in label for label in labels) == (references is not None)
+        box = legend.get_window_extent()
+        assert not any(box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+        import matplotlib.pyplot as plt
+        plt.close(fig)
 
 
 def test_eval_command_on_a_suite_file(tmp_path):

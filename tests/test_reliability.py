@@ -231,8 +231,8 @@ def test_handover_paper_prints_the_papers_table_and_the_reports_path(tmp_path, c
 
     figures = {"paper_suite": {"gmm-bayes": {"handovers": 20, "false_releases": 0, "episodes": 20},
                                "never": {"handovers": 0, "false_releases": 0, "episodes": 20}},
-               "fig1": {"ratio": 2.5}, "holding_all_held": True, "report": str(tmp_path / "report.md")}
-    monkeypatch.setattr(eval.report, "write_paper_report", lambda out_dir: figures)  # the experiment: its own tests
+               "fig1": {"ratio": 2.5}, "holding_all_held": True, "report": str(tmp_path / "report.md"), "version": 2}
+    monkeypatch.setattr(eval.report, "write_paper_report", lambda out_dir, version: figures)  # the experiment: its own tests
     assert main(["paper", "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out.splitlines()
     assert "| gmm-bayes | 20 | 0 | 20 |" in printed and "| never | 0 | 0 | 20 |" in printed

@@ -78,3 +78,48 @@ def test_v2_passes_gymnasiums_env_checker():
     from gymnasium.utils.env_checker import check_env
 
     check_env(gym.make("handover_gym/ShadowHandover-v2").unwrapped, skip_render_check=True)
+
+
+def test_a_session_built_by_an_experiment_is_the_envs_latest_world_unless_told():
+    """``GraspSession``'s default receiver and BioTac are ``VERSIONS[LATEST_VERSION]``'s, as the
+    env's (on main: v1's ``Person`` and ``patch_shift``, so the holding table, the sensor report and
+    the bench ran on v1); ``version=1`` gives v1's; an unknown version is refused."""
+    from handover_gym.objects import ObjectSpec
+    from handover_gym.session import GraspSession
+    from handover_gym.versions import VERSIONS
+
+    latest = GraspSession(ObjectSpec("cube"))
+    assert latest.version == LATEST_VERSION and latest.person_model is VERSIONS[LATEST_VERSION].person_model is PersonV2
+    assert latest.force_source.params.shear_model == "skin_stretch"
+    v1 = GraspSession(ObjectSpec("cube"), version=1)
+    assert v1.person_model is Person and v1.force_source.params.shear_model == "patch_shift"
+    with pytest.raises(ValueError, match=r"version must be one of \[1, 2\], got 3"):
+        GraspSession(ObjectSpec("cube"), version=3)
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_the_holding_table_runs_on_the_version_asked_for_and_says_which(version, monkeypatch):
+    import eval.holding
+
+    worlds = []
+
+    def episode(session, event_type, seed):
+        worlds.append((session.person_model, session.force_source.params.shear_model))
+        return eval.holding.HoldingResult(0.001, 1.0, True)
+
+    monkeypatch.setattr(eval.holding, "run_holding_episode", episode)
+    table = eval.holding.holding_table(version=version) if version != 2 else eval.holding.holding_table()
+    expected = {1: (Person, "patch_shift"), 2: (PersonV2, "skin_stretch")}[version]
+    assert set(worlds) == {expected}
+    assert table["version"] == version and table["shear_model"] == expected[1]
+    assert table["world"].startswith(f"world v{version} ({expected[0].__name__} receiver")
+
+
+@pytest.mark.parametrize("command", [["holding"], ["sensor-report"], ["paper"], ["figure", "rotation-forces"],
+                                     ["bench"]])
+def test_every_experiment_command_refuses_an_unknown_version_in_one_line(command, tmp_path, capsys):
+    from eval.cli import main
+
+    assert main([*command, "--out", str(tmp_path / "out"), "--version", "3"]) == 2
+    assert capsys.readouterr().err.strip().endswith("version must be one of [1, 2], got 3")
+    assert not (tmp_path / "out").exists()
