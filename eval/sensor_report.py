@@ -207,7 +207,7 @@ def run_sensor_report(seed: int = 0, version: int = LATEST_VERSION) -> tuple[dic
 
 def _plot_example(plt, trace: EpisodeTrace, world: str, path: Path) -> None:
     finger = 1  # the first finger
-    fig, axes = plt.subplots(4, 1, figsize=(7, 7), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(7, 7.4), sharex=True, layout="constrained")
     labels = ("$^Bf_x$", "$^Bf_y$", "$^Bf_z$", "$|f|$")
     for k, ax in enumerate(axes):
         if k < 3:
@@ -219,10 +219,10 @@ def _plot_example(plt, trace: EpisodeTrace, world: str, path: Path) -> None:
         ax.plot(trace.time_s, est, color="tab:orange", label="BioTac estimate (Eq. 1-2)")
         ax.axvspan(EVENT_START_S, EVENT_START_S + EVENT_DURATION_S, color="0.92", label="clockwise rotation")
         ax.set_ylabel(f"{labels[k]} (N)")
-    axes[0].legend(loc="upper right", fontsize=8)
+    # one legend below the panels, clear of the traces
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     axes[0].set_title(f"First finger, cube, clockwise rotation (shaded): estimate vs truth\n{world}", fontsize=10)
     axes[-1].set_xlabel("time (s)")
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

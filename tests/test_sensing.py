@@ -90,7 +90,10 @@ def test_unknown_force_source_is_rejected():
 
 
 def test_sensor_report_errors_are_neither_zero_nor_useless(tmp_path):
-    report = write_sensor_report(tmp_path)
+    """On v1's world (its receiver, its patch_shift sensor the report's per-finger model), where the
+    shear models' figures below were measured; the report says which world it ran."""
+    report = write_sensor_report(tmp_path, version=1)
+    assert report["version"] == 1 and report["world"] == "world v1 (Person receiver, BioTac shear model patch_shift)"
     assert json.loads((tmp_path / "sensor_report.json").read_text()) == report
     assert (tmp_path / "sensor_estimate_vs_truth.png").stat().st_size > 10_000
     for finger, stats in report["fingers"].items():
