@@ -112,14 +112,17 @@ def test_the_readme_is_a_front_page():
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
 def test_headings_name_their_content_not_an_issue(page):
-    headings = [line for line in page.read_text().splitlines() if line.startswith("#") and not line.startswith("#!")]
-    in_code = False
-    named = []
-    for line in page.read_text().splitlines():
+    """Every heading outside code names what its section holds, none an issue of this tracker; the
+    page's code fences are balanced (an open one would hide headings and commands alike)."""
+    lines = page.read_text().splitlines()
+    fences = [line for line in lines if line.startswith("```")]
+    assert len(fences) % 2 == 0, f"{page.name}: an unclosed code block"
+    in_code, headings = False, []
+    for line in lines:
         in_code ^= line.startswith("```")
         if not in_code and line.startswith("#"):
-            named.append(line)
-    assert headings and not [h for h in named if re.search(r"\bissue\b|#\d+", h, re.IGNORECASE)]
+            headings.append(line)
+    assert headings and not [h for h in headings if re.search(r"\bissue\b|#\d+", h, re.IGNORECASE)]
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
