@@ -122,7 +122,7 @@ def holding_lines(holding: dict) -> list[str]:
     """The holding table (Sec. III-A), from ``holding.json``."""
     events = list(next(iter(holding["results"].values())).keys())
     lines = ["## Sec. III-A: holding through perturbations (effort controller fed by the BioTac estimate)", "",
-             f"On the {holding['world']}.  Each cell: largest object displacement (mm) over a "
+             f"On {holding['world']}.  Each cell: largest object displacement (mm) over a "
              f"{holding['episode_s']:g} s episode with one event of {holding['force_N']} N (or "
              f"{holding['torque_Nm']} N·m) from {holding['event_span_s'][0]:g} s to {holding['event_span_s'][1]:g} s, "
              "and whether the object was still held at the end.", "",
@@ -137,7 +137,7 @@ def holding_lines(holding: dict) -> list[str]:
 def sensor_lines(sensor: dict) -> list[str]:
     """The BioTac estimate's errors (Sec. II-B), from ``sensor_report.json``."""
     lines = ["## Sec. II-B: the BioTac estimate (Eq. 1-2) against the true contact force", "",
-             f"On the {sensor['world']}; BioTac shear model {sensor['shear_model']}.  Over {sensor['episodes']} "
+             f"On {sensor['world']}.  Over {sensor['episodes']} "
              "episodes (the paper objects, every perturbation type and a pull), samples in contact:", "",
              "| finger | samples | direction error median (deg) | 90th percentile (deg) | magnitude error median |",
              "| --- | --- | --- | --- | --- |"]
@@ -160,7 +160,7 @@ def render_report(out_dir: Path, release: dict) -> dict:
     lines = [
         "# handover_gym: the paper experiment",
         "",
-        f"Every experiment below ran on the {figures['holding']['world']}.",
+        f"Every experiment below ran on {figures['holding']['world']}.",
         "",
         "## Sec. III-B: release on pulls only (the `paper` suite: 4 perturbation types x 5 trials, each then a pull)",
         "",
