@@ -227,7 +227,7 @@ def _plot_example(plt, trace: EpisodeTrace, world: str, path: Path) -> None:
     plt.close(fig)
 
 
-def _plot_shear_response(plt, shear: dict, world: str, path: Path) -> None:
+def _plot_shear_response(plt, shear: dict, receiver: str, path: Path) -> None:
     bins = shear["tangential_fraction_bins"]
     centres = [0.5 * (low + high) for low, high in zip(bins[:-1], bins[1:])]
     fig, (ax_dir, ax_mag) = plt.subplots(1, 2, figsize=(10, 4))
@@ -250,7 +250,7 @@ def _plot_shear_response(plt, shear: dict, world: str, path: Path) -> None:
     ax_mag.set_ylabel("median relative magnitude error")
     ax_mag.legend(fontsize=7)
     fig.suptitle("BioTac Eq. 1-2 estimate vs the tangential part of the load (paper objects, every event)\n"
-                 f"both shear models, the receiver of {world}", fontsize=10)
+                 f"both shear models, with {receiver}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -266,6 +266,7 @@ def write_sensor_report(out_dir: Path, version: int = LATEST_VERSION) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     report, runs = run_sensor_report(version=version)
     _plot_example(plt, runs[report["shear_model"]].example, report["world"], out_dir / "sensor_estimate_vs_truth.png")
-    _plot_shear_response(plt, report["shear"], report["world"], out_dir / "sensor_shear_response.png")
+    receiver = f"the {world_version(version).person_model.__name__} receiver of world v{version}"
+    _plot_shear_response(plt, report["shear"], receiver, out_dir / "sensor_shear_response.png")
     (out_dir / "sensor_report.json").write_text(json.dumps(report, indent=2) + "\n")
     return report
