@@ -126,7 +126,9 @@ def _train(args: argparse.Namespace) -> dict:
 def _compare(args: argparse.Namespace) -> dict:
     from eval.compare import COMPARE_SUITES, compare
 
-    policies = [n.strip() for n in args.policy.split(",") if n.strip()] if args.policy else None
+    policies = [n.strip() for n in args.policy.split(",") if n.strip()] if args.policy is not None else None
+    if policies == []:
+        raise ValueError(f"--policy names no policy, got {args.policy!r} (leave it out for the default set)")
     suites = tuple(s.strip() for s in args.suites.split(",")) if args.suites else COMPARE_SUITES
     runs = [Path(r) for r in args.runs.split(",")] if args.runs else None
     result = compare(args.out, policies, suites, args.episodes, args.workers, not args.no_sweep, runs,

@@ -91,9 +91,10 @@ def run_labels(run_dirs: list[Path]) -> dict[str, Path]:
 
 def check_runs(run_dirs: list[Path]) -> dict[str, Path]:
     """``{label: run_dir}`` (``run_labels``) once every run is checked: ValueError naming the run
-    or seed (``train.curves.seed_runs``) that is missing or holds no evaluations, ``train.json``
-    or ``best.zip``; checked before anything is played (issue 20, item 7)."""
-    from train.curves import seed_runs
+    or seed (``train.curves.seed_runs``: every seed that holds no evaluations is named) that is
+    missing or holds no evaluations, no readable ``train.json`` or no ``best.zip``; checked before
+    anything is played (issue 20, item 7; issue 26, cases 9 and 17)."""
+    from train.curves import run_algo, seed_runs
 
     labels = run_labels(run_dirs)
     for run_dir in labels.values():
@@ -103,6 +104,7 @@ def check_runs(run_dirs: list[Path]) -> dict[str, Path]:
             missing = [name for name in ("train.json", "best.zip") if not (path / name).exists()]
             if missing:
                 raise ValueError(f"runs: {path} holds no {' and no '.join(missing)}")
+            run_algo(path)  # readable
     return labels
 
 

@@ -5,8 +5,9 @@
 =======================  ==============================================================================
 file                     content
 =======================  ==============================================================================
-run.json                 what the run is (suite size and checksum, policy names, seed, env kwargs);
-                         written first (atomically), checked on resume
+run.json                 what the run is (suite size and checksum, policy names, seed, env kwargs, and
+                         each policy's model and decision files with their SHA-256); written first
+                         (atomically), checked on resume
 run.lock                 held (``filelock``) while a run plays into the directory: a second run at
                          the same time is refused, naming the holder written in run.lock.holder
 episodes.jsonl           one JSON record per finished episode (``run_episode``), appended and flushed
@@ -41,12 +42,13 @@ import numpy as np
 from scipy.stats import binomtest
 from tqdm import tqdm
 
-from eval.backends import BACKENDS, check_ray_address, run_local, run_ray
+from eval.backends import BACKENDS, run_local, run_ray
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.outcome import STATUSES, Outcome
 from handover_gym.run_files import run_lock, write_atomically
 from handover_gym.scenarios import Scenario
 from handover_gym.vector import available_cores
+from train.cluster import check_ray_address
 
 TRUNCATED = "truncated"  # the status of an episode whose physics became unstable
 OUTCOME_FIGURES = tuple(f.name for f in dataclasses.fields(Outcome) if f.name != "status")
@@ -147,11 +149,26 @@ def check_policies(policy_names: list[str], scenario: Scenario, seed: int = 0,
         env.close()
 
 
-def _run_description(scenarios: list[Scenario], policy_names: list[str], seed: int, env_kwargs: dict) -> dict:
+def _run_description(scenarios: list[Scenario], policy_names: list[str], seed: int, env_kwargs: dict,
+                     policy_files: dict) -> dict:
     """What ``run.json`` holds; two calls of ``evaluate`` with equal descriptions play the same episodes."""
     suite_json = json.dumps([s.to_dict() for s in scenarios], sort_keys=True)
     return {"suite_size": len(scenarios), "suite_sha256": hashlib.sha256(suite_json.encode()).hexdigest(),
-            "policies": list(policy_names), "seed": seed, "env_kwargs": env_kwargs}
+            "policies": list(policy_names), "seed": seed, "env_kwargs": env_kwargs, "policy_files": policy_files}
+
+
+def _check_policy_files(out_dir: Path, recorded: dict, now: dict) -> None:
+    """Raise ValueError naming the file if a policy recorded in ``out_dir`` would now play from
+    another model or decision file than the one its episodes were played with (issue 26, case 5)."""
+    for name in recorded.keys() & now.keys():
+        for role in recorded[name].keys() | now[name].keys():
+            before, after = recorded[name].get(role), now[name].get(role)
+            if before != after:
+                file = (after or before)["path"]
+                state = ("is gone" if after is None else "is new" if before is None else
+                         f"has changed (sha256 {before['sha256'][:12]} recorded, {after['sha256'][:12]} now)")
+                raise ValueError(f"{out_dir}: policy {name!r} played its episodes with other files: its {role} file "
+                                 f"{file} {state}; restore it or use another directory")
 
 
 def _is_number(value) -> bool:
@@ -350,8 +367,11 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
         raise ValueError(f"workers must be an integer >= 1 (or None on Ray), got {workers!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:  # numpy seeds are >= 0
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    from eval.policies import policy_files
+
+    files = {name: policy_files(name) for name in policy_names} if policy_factory is None else {}
     try:
-        run = json.loads(json.dumps(_run_description(scenarios, policy_names, seed, env_kwargs)))
+        run = json.loads(json.dumps(_run_description(scenarios, policy_names, seed, env_kwargs, files)))
     except TypeError as err:
         raise ValueError(f"env_kwargs must be JSON-able (it is recorded in {RUN_FILE}): {err}") from None
     check_policies(policy_names, scenarios[0], seed, policy_factory, env_kwargs)
@@ -373,10 +393,14 @@ def _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_fac
             raise ValueError(f"{run_path} is not readable JSON ({err}); use another directory") from None
         changed = sorted(k for k in run.keys() | (recorded.keys() if isinstance(recorded, dict) else set())
                          if not isinstance(recorded, dict) or recorded.get(k) != run.get(k))
-        if changed and changed != ["policies"]:
+        # a run.json written before issue 26 has no policy_files: its policies' files are taken as they are now
+        recorded_files = (recorded.get("policy_files") or {}) if isinstance(recorded, dict) else {}
+        if set(changed) - {"policies", "policy_files"}:
             raise ValueError(f"{out_dir} holds a different run (differs in {changed}); use another directory")
+        _check_policy_files(out_dir, recorded_files, run["policy_files"])
         if changed:  # the same episodes for other policies: the run directory takes them in
-            run = {**run, "policies": recorded["policies"] + [p for p in run["policies"] if p not in recorded["policies"]]}
+            run = {**run, "policies": recorded["policies"] + [p for p in run["policies"] if p not in recorded["policies"]],
+                   "policy_files": {**run["policy_files"], **recorded_files}}
             write_atomically(run_path, (json.dumps(run, indent=2) + "\n").encode())
     elif episodes_path.exists():
         raise ValueError(f"{episodes_path} exists without {RUN_FILE}: cannot tell which run it belongs to")

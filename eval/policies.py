@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from baselines import BASELINES, make_baseline
 from handover_gym.policy import ReleasePolicy
-from train.agents import AGENTS, make_agent
+from train.agents import AGENTS, agent_files, make_agent
 
 POLICIES = BASELINES + AGENTS
 
@@ -25,3 +25,9 @@ def make_policy(name: str) -> ReleasePolicy:
     except ValueError:
         raise ValueError(f"policy must be one of {POLICIES} (baselines: NAME@VALUE; agents: AGENT:PATH), "
                          f"got {name!r}") from None
+
+
+def policy_files(name: str) -> dict[str, dict | None]:
+    """The files a policy plays from, with their hashes (``train.agents.agent_files``): an agent's
+    model and decision file; none for a baseline (its parameters are in the code)."""
+    return agent_files(name) if name.partition(":")[0] in AGENTS else {}

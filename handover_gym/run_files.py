@@ -5,6 +5,8 @@ into a directory.
 * ``write_atomically``: the bytes go to a temporary file beside the target, are flushed to disk
   (``fsync``) and renamed over it (``os.replace``, atomic on POSIX within one file system): a
   reader, or a run killed half-way, sees the old content or the new one, never a part.
+* ``file_sha256``: a file's content hash, by which a run's files name the model and the decision
+  file that played them (issue 26).
 * ``run_lock``: an OS lock on ``DIR/run.lock`` through ``filelock`` (released by the kernel even
   if the process is killed, so a killed run never leaves a stale lock); the holder's pid, host and
   start time go to ``DIR/run.lock.holder``, and a second run is refused with ``RunDirectoryInUse``
@@ -13,6 +15,7 @@ into a directory.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import socket
 import time
@@ -44,6 +47,15 @@ def write_atomically_with(path: Path, write: Callable[[BinaryIO], object]) -> No
         f.flush()
         os.fsync(f.fileno())
     os.replace(partial, path)
+
+
+def file_sha256(path: Path | str) -> str:
+    """The hex SHA-256 of the file's content."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def write_atomically(path: Path, data: bytes) -> None:

@@ -49,8 +49,16 @@ Semantics (Gymnasium 1.x ``VectorEnv``):
   steps.
 - A worker process that dies (killed, out of memory) is a ``RuntimeError`` naming its block, at
   the call that finds it; the env then closes itself (the other workers end), since the dead
-  block's episodes are lost.  Any call after ``close()`` is Gymnasium's
-  ``ClosedEnvironmentError``, as in its ``AsyncVectorEnv``.
+  block's episodes are lost.  So is a worker that gives no answer within its deadline (stopped by
+  SIGSTOP, hung): ``DEADLINE_FACTOR`` times the slowest answer seen, at least
+  ``deadline_floor_s``; ``STARTUP_S`` while it builds its envs and for the first command of each
+  kind (a first reset compiles the env's numba code and builds its world: 35 s measured on this
+  loaded 2-core machine, where a later reset or step takes milliseconds) -- the rule of
+  ``handover_gym.worker_pool``, whose task replay does not apply here (an env's state cannot be
+  played again).  The stalled worker is killed.  ``close()`` never blocks for more than about
+  ``CLOSE_WAIT_S``: a worker that has not ended by then is SIGKILLed (a stopped one too).  Worker
+  processes die with this process (``worker_pool.exit_with_parent``).  Any call after ``close()``
+  is Gymnasium's ``ClosedEnvironmentError``, as in its ``AsyncVectorEnv``.
 - Per-step infos of envs still running are not sent back (they are the simulator's ground truth,
   which a policy never reads; transporting them would double the cost of a step).  Episode-end
   infos, with the outcome, always are.
@@ -73,10 +81,11 @@ from gymnasium.error import ClosedEnvironmentError
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from handover_gym.worker_pool import DEADLINE_FACTOR, DEADLINE_FLOOR_S, START_METHOD, STARTUP_S, exit_with_parent
+
 ACTION_DTYPE = np.int64
 POLL_S = 0.001  # how long a worker polls for the next command before it blocks (module docstring)
-START_METHOD = "spawn"  # the env uses numba and MuJoCo: no fork of a process that may run threads
-CLOSE_WAIT_S = 5.0  # how long ``close`` waits for a worker to answer and end before it terminates it
+CLOSE_WAIT_S = 5.0  # how long ``close`` waits for its workers to answer and end before it kills them
 
 
 def available_cores() -> int:
@@ -90,14 +99,17 @@ def make_env_fn(env_id: str, **env_kwargs) -> Callable[[], gym.Env]:
     return partial(gym.make, env_id, disable_env_checker=True, **env_kwargs)
 
 
-def _next_message(conn, poll_s: float) -> tuple:
-    """The next message on ``conn``: polled for up to ``poll_s``, then waited for blocking.  Between
-    polls the process yields its core, so that another process that needs it (the main process
-    waking to gather the answers, when it steps no block itself) need not wait for a polling
-    worker's time slice to end."""
-    deadline = time.perf_counter() + poll_s
+def _next_message(conn, poll_s: float, timeout_s: float | None = None) -> tuple:
+    """The next message on ``conn``: polled for up to ``poll_s``, then waited for blocking (for at
+    most ``timeout_s`` in all, then TimeoutError; None: no limit).  Between polls the process
+    yields its core, so that another process that needs it (the main process waking to gather the
+    answers, when it steps no block itself) need not wait for a polling worker's time slice to end."""
+    started = time.perf_counter()
+    deadline = started + poll_s
     while not conn.poll(0) and time.perf_counter() < deadline:
         os.sched_yield()
+    if timeout_s is not None and not conn.poll(max(0.0, started + timeout_s - time.perf_counter())):
+        raise TimeoutError
     return conn.recv()
 
 
@@ -157,9 +169,11 @@ class _EnvBlock:
         raise ValueError(f"unknown command {command!r}")
 
 
-def _worker(conn, env_fns, first: int, buffers: dict, obs_shape: tuple, obs_dtype: str, num_envs: int,
-            poll_s: float) -> None:
-    """A worker process: owns the block of envs from ``first``; answers one message per command."""
+def _worker(conn, parent_pid: int, env_fns, first: int, buffers: dict, obs_shape: tuple, obs_dtype: str,
+            num_envs: int, poll_s: float) -> None:
+    """A worker process: owns the block of envs from ``first``; answers one message per command;
+    dies with its parent."""
+    exit_with_parent(parent_pid)
     try:
         block = _EnvBlock([fn() for fn in env_fns], first, buffers, obs_shape, obs_dtype, num_envs)
         conn.send(("ok", None))
@@ -185,13 +199,15 @@ class BatchedVectorEnv(VectorEnv):
     ``num_workers - 1`` worker processes step theirs; without it every block has a worker process.
     ``poll_s`` is how long a process polls for the next message before it blocks (0: always
     block); this process polls for the answers only when it steps a block itself (otherwise it
-    would take a core from a worker).
+    would take a core from a worker).  ``deadline_floor_s``: a worker's answer may take
+    ``DEADLINE_FACTOR`` times the slowest seen, at least this long, before the env raises and
+    closes (module docstring).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], num_workers: int | None = None,
-                 poll_s: float = POLL_S, in_process_block: bool = True):
+                 poll_s: float = POLL_S, in_process_block: bool = True, deadline_floor_s: float = DEADLINE_FLOOR_S):
         num_envs = len(env_fns)
         if num_envs < 1:
             raise ValueError("env_fns: at least one env factory is needed")
@@ -202,6 +218,10 @@ class BatchedVectorEnv(VectorEnv):
             raise ValueError(f"poll_s must be a number of seconds in [0, 1], got {poll_s!r}")
         if not isinstance(in_process_block, bool):
             raise ValueError(f"in_process_block must be True or False, got {in_process_block!r}")
+        if isinstance(deadline_floor_s, bool) or not isinstance(deadline_floor_s, (int, float)) or not deadline_floor_s > 0:
+            raise ValueError(f"deadline_floor_s must be a positive number of seconds, got {deadline_floor_s!r}")
+        self._deadline_floor_s, self._slowest_s = float(deadline_floor_s), 0.0
+        self._answered: set[str] = set()  # the commands every worker has answered once (``deadline_s``)
         self.num_envs, self.num_workers = num_envs, num_workers
         # contiguous blocks, as even as possible: block w holds envs bounds[w] .. bounds[w + 1] - 1
         self._bounds = np.linspace(0, num_envs, num_workers + 1).round().astype(int)
@@ -228,8 +248,8 @@ class BatchedVectorEnv(VectorEnv):
         for w in range(self._first_worker_block, num_workers):
             lo, hi = int(self._bounds[w]), int(self._bounds[w + 1])
             parent, child = ctx.Pipe()
-            process = ctx.Process(target=_worker, args=(child, list(env_fns[lo:hi]), lo, self._buffers, shape,
-                                                        obs_dtype.str, num_envs, float(poll_s)), daemon=True)
+            process = ctx.Process(target=_worker, args=(child, os.getpid(), list(env_fns[lo:hi]), lo, self._buffers,
+                                                        shape, obs_dtype.str, num_envs, float(poll_s)), daemon=True)
             process.start()
             child.close()
             self._conns.append(parent)
@@ -239,7 +259,7 @@ class BatchedVectorEnv(VectorEnv):
             if in_process_block:  # built while the workers build theirs
                 envs = [fn() for fn in env_fns[:int(self._bounds[1])]]
                 self._main_block = _EnvBlock(envs, 0, self._buffers, shape, obs_dtype.str, num_envs)
-            self._gather()  # every worker has built its envs
+            self._gather("build")  # every worker has built its envs
         except Exception:
             if not self.closed:  # (a worker that died has closed it already)
                 self.close_extras()
@@ -252,8 +272,12 @@ class BatchedVectorEnv(VectorEnv):
 
     @classmethod
     def make(cls, env_id: str, num_envs: int, num_workers: int | None = None, poll_s: float = POLL_S,
-             in_process_block: bool = True, **env_kwargs) -> "BatchedVectorEnv":
-        return cls([make_env_fn(env_id, **env_kwargs)] * num_envs, num_workers, poll_s, in_process_block)
+             in_process_block: bool = True, deadline_floor_s: float = DEADLINE_FLOOR_S,
+             **env_kwargs) -> "BatchedVectorEnv":
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        return cls([make_env_fn(env_id, **env_kwargs)] * int(num_envs), num_workers, poll_s, in_process_block,
+                   deadline_floor_s)
 
     # -- the VectorEnv API ------------------------------------------------------------------------
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
@@ -315,22 +339,23 @@ class BatchedVectorEnv(VectorEnv):
         self._run("set_attr", [(name, values[block]) for block in self._blocks()])
 
     def close_extras(self, **kwargs) -> None:
-        """Close every env; a worker that does not answer within ``CLOSE_WAIT_S`` (or has died) is
-        terminated."""
+        """Close every env; the workers get ``CLOSE_WAIT_S`` in all to answer and end, then the
+        ones still alive (hung, stopped, or dead already) are SIGKILLed: this never blocks longer."""
         for conn in self._conns:
             try:
                 conn.send(("close", None))
-                if conn.poll(CLOSE_WAIT_S):
-                    conn.recv()
-            except (OSError, EOFError):  # the worker is gone: nothing to close there
+            except OSError:  # the worker is gone: nothing to close there
                 pass
         if self._main_block is not None:
             self._main_block.run("close", None)
+        ends = time.monotonic() + CLOSE_WAIT_S
         for process in self._processes:
-            process.join(timeout=CLOSE_WAIT_S)
+            process.join(timeout=max(0.0, ends - time.monotonic()))
             if process.is_alive():
-                process.terminate()
-                process.join()
+                process.kill()  # SIGKILL ends a stopped process too, where SIGTERM waits for SIGCONT
+                process.join(timeout=CLOSE_WAIT_S)
+        for conn in self._conns:
+            conn.close()
 
     # -- helpers ----------------------------------------------------------------------------------
     def _blocks(self) -> list[slice]:
@@ -348,21 +373,35 @@ class BatchedVectorEnv(VectorEnv):
             except OSError:  # a broken pipe or a reset connection: the worker is gone
                 self._worker_died(w)
         if self._main_block is None:
-            return self._gather()
+            return self._gather(command)
         try:
             main_answer = self._main_block.run(command, payloads[0])
         finally:
-            worker_answers = self._gather()  # every worker's answer, also when this block raised
+            worker_answers = self._gather(command)  # every worker's answer, also when this block raised
         return [main_answer, *worker_answers]
 
-    def _gather(self) -> list:
-        """One answer per worker process, in worker order; a worker's exception is raised here."""
-        replies = []
+    def deadline_s(self, command: str) -> float:
+        """How long the workers' answers to ``command`` may take before the env raises and closes
+        (module docstring)."""
+        if command not in self._answered:
+            return STARTUP_S
+        return max(self._deadline_floor_s, DEADLINE_FACTOR * self._slowest_s)
+
+    def _gather(self, command: str) -> list:
+        """One answer per worker process to ``command``, in worker order, all within
+        ``deadline_s(command)`` of the first wait; a worker's exception is raised here."""
+        replies, started = [], time.perf_counter()
+        bound_s = self.deadline_s(command)
         for w, conn in enumerate(self._conns, start=self._first_worker_block):  # all, so no answer is left unread
             try:
-                replies.append(_next_message(conn, self._answer_poll_s))
+                replies.append(_next_message(conn, self._answer_poll_s, started + bound_s - time.perf_counter()))
             except (EOFError, OSError):  # its end of the pipe closed (or was reset): the worker is gone
                 self._worker_died(w)
+            except TimeoutError:
+                self._worker_hung(w, command, bound_s)
+        if command in self._answered:  # a first answer (building, compiling) is not a measure of the next
+            self._slowest_s = max(self._slowest_s, time.perf_counter() - started)
+        self._answered.add(command)
         for w, (status, payload) in enumerate(replies, start=self._first_worker_block):
             if status == "error":
                 raise RuntimeError(f"BatchedVectorEnv worker process of block {w} failed:\n{payload}")
@@ -376,6 +415,14 @@ class BatchedVectorEnv(VectorEnv):
         self.closed = True
         raise RuntimeError(f"BatchedVectorEnv worker process of block {w} died (exit code {process.exitcode}); "
                            "its episodes are lost and the env is closed")
+
+    def _worker_hung(self, w: int, command: str, bound_s: float):
+        """Kill block ``w``'s worker, close the env and raise the ``RuntimeError`` saying so."""
+        self._processes[w - self._first_worker_block].kill()
+        self.close_extras()
+        self.closed = True
+        raise RuntimeError(f"BatchedVectorEnv worker process of block {w} gave no answer to {command!r} within "
+                           f"{bound_s:.0f} s (stopped or hung); it was killed and the env is closed")
 
     def _check_open(self, what: str) -> None:
         if self.closed:

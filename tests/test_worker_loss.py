@@ -32,16 +32,25 @@ def pool_workers(process: psutil.Process) -> list[psutil.Process]:
 class SignalRunner:
     """Plays task ``(kind, value)``: ``"ok"`` returns at once; ``"die-once"`` SIGKILLs its own process
     the first time (the marker file ``value`` remembers it), then returns; ``"die"`` always SIGKILLs
-    it; ``"slow"`` sleeps ``value`` seconds; ``"kill-idle"`` waits for the other worker to be idle
+    it; ``"stop-once"`` SIGSTOPs it the first time it comes to a worker that has played a task
+    before (marker file ``value``: issue 26), then returns;
+    ``"slow"`` sleeps ``value`` seconds; ``"kill-idle"`` waits for the other worker to be idle
     (no task is left for it) and SIGKILLs it, the first time (marker file ``value``), then returns."""
+
+    def __init__(self):
+        self.played = 0
 
     def __call__(self, task):
         kind, value = task
+        self.played += 1
         if kind == "die-once" and not Path(value).exists():
             Path(value).write_text("died")
             os.kill(os.getpid(), signal.SIGKILL)
         if kind == "die":
             os.kill(os.getpid(), signal.SIGKILL)
+        if kind == "stop-once" and self.played > 1 and not Path(value).exists():
+            Path(value).write_text("stopped")
+            os.kill(os.getpid(), signal.SIGSTOP)
         if kind == "slow":
             time.sleep(value)
         if kind == "kill-idle" and not Path(value).exists():
@@ -108,7 +117,7 @@ def test_an_idle_worker_killed_loses_nothing_and_hangs_nothing(tmp_path):
 
 def test_a_task_that_always_kills_its_worker_ends_the_run_with_an_error():
     result = run_tasks([["ok", 0], ["die", ""], ["ok", 1]])
-    assert result["outcome"].startswith("WorkerProcessLost: a worker process died 3 times playing task 1 of 3")
+    assert result["outcome"].startswith("WorkerProcessLost: handover eval: a worker process died or hung 3 times playing task 1 of 3")
     assert "1 tasks are not recorded" in result["outcome"]
     assert sorted(result["tasks"]) == [["ok", 0], ["ok", 1]]
 

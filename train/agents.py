@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib.resources
 import json
+import math
 import zipfile
 from pathlib import Path
 
@@ -27,6 +28,7 @@ import numpy as np
 import torch
 
 from handover_gym.observations import FEATURES_DIM
+from handover_gym.run_files import file_sha256
 
 AGENTS = ("ppo", "dqn", "recurrent-ppo", "classifier")
 SB3_ALGOS = ("ppo", "dqn", "recurrent-ppo")
@@ -139,15 +141,36 @@ def decision_path(agent: Path | str) -> Path:
     return Path(agent).with_suffix(".decision.json")
 
 
-def read_threshold(agent: Path | str) -> float | None:
-    """The chosen threshold of the agent's decision file, None (the argmax) without one."""
+def read_decision(agent: Path | str, algo: str) -> dict | None:
+    """The decision file of the ``algo`` agent at ``agent`` (None without one), checked: a JSON
+    object whose ``threshold`` is a finite number, whose ``algo`` is ``algo``, and whose
+    ``model_sha256`` (when there is one: files written before issue 26 have none) is the zip's;
+    anything else is a ValueError naming the file (issue 26, cases 7-8)."""
     path = decision_path(agent)
     if not path.exists():
         return None
     try:
-        return float(json.loads(path.read_text())["threshold"])
-    except (ValueError, KeyError, TypeError) as err:
-        raise ValueError(f"{path}: not a decision file ({err!r})") from None
+        decision = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: not a decision file (not JSON: {err}); choose it again "
+                         "(python -m train.decision, or train.driver decide)") from None
+    threshold = decision.get("threshold") if isinstance(decision, dict) else None
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not math.isfinite(threshold):
+        raise ValueError(f"{path}: not a decision file (threshold must be a finite number, got {threshold!r})")
+    if decision.get("algo") != algo:
+        raise ValueError(f"{path}: a decision of a {decision.get('algo')!r} agent, the zip beside it is {algo!r}")
+    recorded = decision.get("model_sha256")
+    if recorded is not None and recorded != file_sha256(agent):
+        raise ValueError(f"{path}: chosen for another model than {Path(agent).name} (its sha256 differs); "
+                         "choose it again (train.driver decide)")
+    return decision
+
+
+def read_threshold(agent: Path | str, algo: str) -> float | None:
+    """The chosen threshold of the agent's checked decision file (``read_decision``), None (the
+    argmax) without one."""
+    decision = read_decision(agent, algo)
+    return None if decision is None else float(decision["threshold"])
 
 
 def algo_of_policy(policy_class) -> str | None:
@@ -203,6 +226,20 @@ def load_model(algo: str, path: Path | str):
         raise ValueError(f"{path}: cannot load the {algo} model ({err})") from None
 
 
+def agent_files(name: str) -> dict[str, dict | None]:
+    """The files that make agent ``name`` (``AGENT`` or ``AGENT:PATH``) play what it plays: its
+    ``model`` (zip, or the classifier's ``.pt``) and its ``decision`` (the decision file, or the
+    classifier's ``.json`` with its threshold), each ``{"path", "sha256"}``, or None where there is
+    no such file: a run records them, so that a resume with other files is refused (issue 26)."""
+    base, sep, path = name.partition(":")
+    if base not in AGENTS or (sep and not path):
+        raise ValueError(f"agent must be one of {AGENTS}, optionally AGENT:PATH, got {name!r}")
+    model = Path(path) if sep else shipped_path(base)
+    decision = model.with_suffix(".json") if base == "classifier" else decision_path(model)
+    return {role: {"path": str(file.resolve()), "sha256": file_sha256(file)} if file.is_file() else None
+            for role, file in (("model", model), ("decision", decision))}
+
+
 def make_agent(name: str):
     """A learned release policy by name: ``AGENT`` (shipped) or ``AGENT:PATH``.
 
@@ -219,6 +256,6 @@ def make_agent(name: str):
 
         policy = ClassifierPolicy.load(file)
     else:
-        policy = AgentPolicy(load_model(base, file), name, read_threshold(file))
+        policy = AgentPolicy(load_model(base, file), name, read_threshold(file, base))
     policy.name = name
     return policy

@@ -22,9 +22,16 @@ BOOTSTRAP_REPS = 2000  # rliable's examples use 2000-50000; 2000 keeps the repor
 
 
 def seed_runs(run_dir: Path | str) -> dict[str, Path]:
-    """``{"seed-S": path}`` of a multi-seed directory, or ``{name: run_dir}`` of a single run."""
+    """``{"seed-S": path}`` of a multi-seed directory, or ``{name: run_dir}`` of a single run.  A
+    seed without ``evaluations.jsonl`` (killed early, or still training) is refused, every such
+    seed named: a figure over fewer seeds than the run has would pass for the whole run (issue 26,
+    case 9)."""
     run_dir = Path(run_dir)
-    seeds = sorted(p for p in run_dir.glob("seed-*") if (p / "evaluations.jsonl").exists())
+    seeds = sorted(p for p in run_dir.glob("seed-*") if p.is_dir())
+    unread = [p.name for p in seeds if not (p / "evaluations.jsonl").exists()]
+    if unread:
+        raise ValueError(f"{run_dir}: seed(s) {', '.join(unread)} hold no evaluations.jsonl (killed early, or still "
+                         "training); finish them, or move them out of the run")
     if seeds:
         return {p.name: p for p in seeds}
     if (run_dir / "evaluations.jsonl").exists():
@@ -33,7 +40,12 @@ def seed_runs(run_dir: Path | str) -> dict[str, Path]:
 
 
 def run_algo(run: Path) -> str:
-    return json.loads((run / "train.json").read_text())["algo"]
+    """The algorithm of a run, from its ``train.json`` (a ValueError naming the file if it cannot be read)."""
+    path = run / "train.json"
+    try:
+        return json.loads(path.read_text())["algo"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{path}: not a readable train.json ({type(err).__name__}: {err})") from None
 
 
 def curve_table(run_dirs: dict[str, Path]) -> dict[str, dict[str, list[list[float]]]]:

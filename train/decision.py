@@ -14,8 +14,10 @@ RecurrentPPO, kappa on Q(release) - Q(hold) for DQN -- exceeds it.
   candidate's release step per episode follows, and each distinct (episode, step) is played once.
 * **Choice**: the highest validation success; ties to fewer false releases, then to the higher
   threshold (the more cautious rule).
-* **File**: ``<agent>.decision.json`` beside the agent's zip (``best.zip`` -> ``best.decision.json``);
-  ``train.agents.make_agent`` plays the agent with it.
+* **File**: ``<agent>.decision.json`` beside the agent's zip (``best.zip`` -> ``best.decision.json``),
+  written atomically, with the SHA-256 of the zip it was chosen for (``model_sha256``; the zip is
+  hashed before and after, so a zip replaced meanwhile is an error, not a stale threshold);
+  ``train.agents.make_agent`` plays the agent with it, and refuses it beside another zip.
 
     python -m train.decision --algo dqn --agent runs/dqn/seed-0/best.zip --episodes 200
 """
@@ -24,13 +26,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
-from train.agents import SB3_ALGOS, AgentPolicy, decision_path, load_model
+from handover_gym.run_files import file_sha256, write_atomically
+from train.agents import SB3_ALGOS, AgentPolicy, checked_model_data, decision_path, load_model
 from train.classifier import first_release, replay_rules, score_trace
 from train.episodes import SELECTION_SEED, validation_scenarios
 
@@ -41,32 +45,47 @@ DEFAULT_EPISODES = 200  # the issue's selection slice: standard error of a succe
 
 
 def candidates(algo: str, traces: list[np.ndarray]) -> list[float]:
+    """The thresholds tried (module docstring): the argmax's and ``QUANTILES`` of the episodes' peak scores."""
     peaks = np.array([trace.max() for trace in traces if len(trace)])
     return sorted({ARGMAX[algo], *(float(q) for q in np.quantile(peaks, QUANTILES))})
 
 
+def best_threshold(scores: dict[float, dict]) -> float:
+    """The candidate of highest validation ``success_rate``; ties to the lower ``false_release_rate``,
+    then to the higher threshold (module docstring: Choice)."""
+    return max(scores, key=lambda t: (scores[t]["success_rate"], -scores[t]["false_release_rate"], t))
+
+
 def choose_threshold(algo: str, agent: Path | str, episodes: int = DEFAULT_EPISODES) -> dict:
     """Choose the agent's threshold on the first ``episodes`` validation episodes and write its
-    decision file; returns what the file holds."""
+    decision file; returns what the file holds.  The arguments (the algorithm, the episode count,
+    the zip being a model of ``algo``) are checked before the model loads."""
     if algo not in SB3_ALGOS:
         raise ValueError(f"algo must be one of {SB3_ALGOS}, got {algo!r}")
+    if isinstance(episodes, bool) or not isinstance(episodes, int):
+        raise ValueError(f"episodes must be an integer, got {episodes!r}")
+    scenarios = validation_scenarios(episodes=episodes)
+    checked_model_data(algo, agent)
     import torch
 
     torch.set_num_threads(1)  # one policy, one observation at a time (train.agents.make_agent)
     started = time.perf_counter()
+    model_sha256 = file_sha256(agent)
     policy = AgentPolicy(load_model(algo, agent), algo)
-    scenarios = validation_scenarios(episodes=episodes)
     env = ShadowHandoverEnv()
     traces = [score_trace(env, policy.reset, policy.release_score, s, SELECTION_SEED + i)
               for i, s in enumerate(scenarios)]
     thresholds = candidates(algo, traces)
     scores = replay_rules(env, scenarios, traces, thresholds, lambda trace, t: first_release(trace, t, 1))
     env.close()
-    best = max(thresholds, key=lambda t: (scores[t]["success_rate"], -scores[t]["false_release_rate"], t))
-    decision = {"algo": algo, "rule": RULES[algo], "threshold": best, "validation_episodes": episodes,
+    best = best_threshold(scores)
+    if file_sha256(agent) != model_sha256:
+        raise ValueError(f"{agent} was replaced while its threshold was chosen; choose it again")
+    decision = {"algo": algo, "rule": RULES[algo], "threshold": best, "model_sha256": model_sha256,
+                "validation_episodes": episodes,
                 "validation": scores[best], "argmax": {"threshold": ARGMAX[algo], **scores[ARGMAX[algo]]},
                 "candidates": {str(t): scores[t] for t in thresholds}, "wall_s": time.perf_counter() - started}
-    decision_path(agent).write_text(json.dumps(decision, indent=1) + "\n")
+    write_atomically(decision_path(agent), (json.dumps(decision, indent=1) + "\n").encode())
     return decision
 
 
@@ -76,7 +95,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--agent", type=Path, required=True, help="the agent's zip (e.g. runs/dqn/seed-0/best.zip)")
     parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES)
     args = parser.parse_args(argv)
-    decision = choose_threshold(args.algo, args.agent, args.episodes)
+    try:
+        decision = choose_threshold(args.algo, args.agent, args.episodes)
+    except (ValueError, OSError) as err:
+        print(f"train.decision: {err}", file=sys.stderr)
+        return 2
     print(json.dumps({k: decision[k] for k in ("rule", "threshold", "validation", "argmax")}, indent=1))
     return 0
 

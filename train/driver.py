@@ -10,11 +10,16 @@
   and validation pool use the cores) into ``OUT/<algo>/seed-S`` with ``train.train.train`` and the
   algorithm's ``CONFIGS`` file, 200 validation episodes at each selection point on the run's pool.
   Restarted with the same arguments it skips the finished runs and resumes the others from their
-  last checkpoint.  ``--background`` detaches the same command (log ``OUT/driver.log``, pid
-  ``OUT/driver.pid``).  Each training session appends its figures to ``OUT/sessions.jsonl``: wall
-  time, env steps/s and the shares of its time in rollouts, learner and evaluation.
+  last checkpoint.  One driver at a time per ``OUT`` (``OUT/run.lock``; a second is refused, naming
+  the first).  ``--background`` detaches the same command, with ``OUT`` resolved once (log
+  ``OUT/driver.log``, pid ``OUT/driver.pid``), and returns once the detached driver holds
+  ``OUT``'s lock; a start that fails is reported here, exit 2.  Each training session appends its
+  figures to ``OUT/sessions.jsonl``: wall time, env steps/s and the shares of its time in
+  rollouts, learner and evaluation (taken from the run's ``train.json``, so a kill between the
+  two is made good on the next start).
 * ``decide``: each run's ``best.zip`` gets its decision threshold chosen on validation
-  (``train.decision``), skipped where its decision file is newer than the zip.
+  (``train.decision``), holding the run's lock; skipped where its decision file records this
+  zip's SHA-256, chosen again where it is missing, unreadable, or records another zip's.
 * ``export``: per algorithm, the seed whose decided validation success is highest (ties: fewer
   false releases) is copied to ``train/agents/<algo>.zip`` with its ``.decision.json``: the shipped
   agent the harness plays by name.
@@ -32,9 +37,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import shutil
 import subprocess
 import sys
+import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +51,7 @@ import yaml
 if __package__ in (None, ""):  # run as a script: python train/driver.py
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from handover_gym.run_files import LOCK_HOLDER_FILE, run_lock
 from train import ENV_ID
 from train.agents import SB3_ALGOS
 from train.train import BEST_FILE, CONFIG_DIR, INFO_FILE, TRAIN_SECTION, parse_seeds, train
@@ -50,6 +59,8 @@ from train.train import BEST_FILE, CONFIG_DIR, INFO_FILE, TRAIN_SECTION, parse_s
 CONFIGS = {"ppo": CONFIG_DIR / "ppo.yml", "dqn": CONFIG_DIR / "dqn_release_time.yml",
            "recurrent-ppo": CONFIG_DIR / "recurrent_ppo.yml"}
 SESSIONS, LOG, PID = "sessions.jsonl", "driver.log", "driver.pid"
+SEED_DIR = re.compile(r"seed-(\d+)")  # a run's folder: OUT/<algo>/seed-S
+BACKGROUND_START_S = 120.0  # how long a detached driver may take to hold OUT's lock (imports: 10-40 s loaded)
 
 
 def _without_objective(env: dict, settings: dict, algo: str) -> None:  # item 1
@@ -86,47 +97,88 @@ def _finished(run: Path, steps: int) -> bool:
     return (run / INFO_FILE).exists() and json.loads((run / INFO_FILE).read_text())["steps"] >= steps
 
 
+def _record_session(out: Path, run: Path) -> dict | None:
+    """The last session of ``run`` (its ``train.json``) in ``OUT/sessions.jsonl``, appended unless it
+    is there already: a driver killed after ``train`` returned and before this ran loses nothing."""
+    from train.runlog import read_log
+
+    if not (run / INFO_FILE).exists():
+        return None
+    info = json.loads((run / INFO_FILE).read_text())
+    record = {"run": str(run.relative_to(out)), "algo": info["algo"], "seed": info["seed"], "steps": info["steps"],
+              "wall_s": info["wall_s_this_session"], "env_steps_per_s": info["env_steps_per_s"],
+              "time_shares": info["time_shares"], "best_success_rate": info["best_success_rate"]}
+    if record in read_log(out / SESSIONS):
+        return None
+    with (out / SESSIONS).open("a") as f:
+        f.write(json.dumps(record) + "\n")
+    return record
+
+
 def train_runs(out: Path, runs: list[tuple[str, int, Path, Path]], steps: int) -> list[dict]:
     """Train (or resume, or skip when finished) each ``(algo, seed, run dir, config)``; each session's
     figures appended to ``OUT/sessions.jsonl``."""
     done = []
     for algo, seed, run, config in runs:
-        if _finished(run, steps):
-            continue
-        info = train(algo, seed, steps, run, config)
-        record = {"run": str(run.relative_to(out)), "algo": algo, "seed": seed, "steps": info["steps"],
-                  "wall_s": info["wall_s_this_session"], "env_steps_per_s": info["env_steps_per_s"],
-                  "time_shares": info["time_shares"], "best_success_rate": info["best_success_rate"]}
-        with (out / SESSIONS).open("a") as f:
-            f.write(json.dumps(record) + "\n")
-        done.append(record)
+        if not _finished(run, steps):
+            train(algo, seed, steps, run, config)
+        if (record := _record_session(out, run)) is not None:
+            done.append(record)
     return done
 
 
 def seed_dirs(out: Path, algo: str) -> list[Path]:
-    return sorted((out / algo).glob("seed-*"), key=lambda p: int(p.name.split("-")[1]))
+    """``OUT/<algo>/seed-S`` in seed order; another folder there (``seed-0.bak``) is no run: named
+    in a warning and left out."""
+    folders = sorted(p for p in (out / algo).glob("seed-*") if p.is_dir())
+    strays = [p.name for p in folders if not SEED_DIR.fullmatch(p.name)]
+    if strays:
+        warnings.warn(f"{out / algo}: {strays} are not run folders (seed-<integer>); left out")
+    return sorted((p for p in folders if SEED_DIR.fullmatch(p.name)), key=lambda p: int(p.name.split("-")[1]))
+
+
+def check_runs_dir(out: Path) -> None:
+    """Refuse an ``--out`` that holds no run (``OUT/<algo>/seed-S``): a mistyped folder is an error,
+    not an empty report (issue 26, case 11)."""
+    if not out.is_dir():
+        raise ValueError(f"--out {out}: no such directory")
+    if not any(seed_dirs(out, algo) for algo in SB3_ALGOS):
+        raise ValueError(f"--out {out}: holds no run (no {'|'.join(SB3_ALGOS)}/seed-S folder)")
+
+
+def _decision_is_current(best: Path, algo: str) -> bool:
+    """Whether ``best``'s decision file is readable and records ``best``'s own SHA-256."""
+    from train.agents import read_decision
+
+    try:
+        decision = read_decision(best, algo)
+    except ValueError:  # cut short, or chosen for another zip: chosen again
+        return False
+    return decision is not None and decision.get("model_sha256") is not None
 
 
 def decide(out: Path, episodes: int) -> dict:
-    """Each run's threshold (``train.decision``) where it has none yet: ``{run: decision}``."""
-    from train.agents import decision_path
+    """Each run's threshold (``train.decision``) where it has no current one, each chosen holding
+    the run's lock (a training of the run is refused meanwhile, and refuses this): ``{run: decision}``."""
     from train.decision import choose_threshold
 
     chosen = {}
     for algo in SB3_ALGOS:
         for run in seed_dirs(out, algo):
             best = run / BEST_FILE
-            decision = decision_path(best)  # chosen anew when a resumed run has replaced best.zip since
-            if best.exists() and (not decision.exists() or decision.stat().st_mtime < best.stat().st_mtime):
-                chosen[str(run)] = choose_threshold(algo, best, episodes)
+            if not best.exists():
+                continue
+            with run_lock(run):
+                if not _decision_is_current(best, algo):
+                    chosen[str(run)] = choose_threshold(algo, best, episodes)
     return chosen
 
 
-def decided(run: Path) -> dict | None:
-    from train.agents import decision_path
+def decided(run: Path, algo: str) -> dict | None:
+    """The run's checked decision file (``train.agents.read_decision``: an error names the file), None without one."""
+    from train.agents import read_decision
 
-    path = decision_path(run / BEST_FILE)
-    return json.loads(path.read_text()) if path.exists() else None
+    return read_decision(run / BEST_FILE, algo)
 
 
 def export(out: Path, algos: list[str], agents_dir: Path) -> dict:
@@ -136,7 +188,7 @@ def export(out: Path, algos: list[str], agents_dir: Path) -> dict:
     exported = {}
     for algo in algos:
         scored = [(d["validation"]["success_rate"], -d["validation"]["false_release_rate"], run)
-                  for run in seed_dirs(out, algo) if (d := decided(run))]
+                  for run in seed_dirs(out, algo) if (d := decided(run, algo))]
         if not scored:
             raise ValueError(f"{out / algo}: no run with a decision file (run `decide` first)")
         success, _, run = max(scored, key=lambda s: s[:2])
@@ -172,7 +224,7 @@ def report(out: Path, references: dict[str, float]) -> dict:
     for algo in algos:
         runs = {}
         for run in seed_dirs(out, algo):
-            decision = decided(run)
+            decision = decided(run, algo)
             records = [r for r in sessions if r["run"] == str(run.relative_to(out))]
             runs[run.name] = {"decided_success": decision and decision["validation"]["success_rate"],
                               "threshold": decision and decision["threshold"],
@@ -225,7 +277,7 @@ def ablation(algo: str, seed: int, steps: int, out: Path, episodes: int) -> dict
         root.mkdir(parents=True, exist_ok=True)
         train_runs(root, [(algo, seed, run, config)], steps)
         decide(root, episodes)
-        decision = decided(run)
+        decision = decided(run, algo)
         rows[variant] = decision["validation"]["success_rate"]
         if variant == "full":
             rows["no-decision-rule"] = decision["argmax"]["success_rate"]
@@ -246,18 +298,59 @@ def _references(items: list[str]) -> dict[str, float]:
             references[name] = float(value)
         except ValueError:
             raise ValueError(f"--reference must be NAME=VALUE (a validation success), got {item!r}") from None
-        if not sep or not name:
-            raise ValueError(f"--reference must be NAME=VALUE (a validation success), got {item!r}")
+        if not sep or not name or not 0.0 <= references[name] <= 1.0:  # NaN fails the range too
+            raise ValueError(f"--reference must be NAME=VALUE with VALUE a validation success in [0, 1], "
+                             f"got {item!r}")
     return references
 
 
+def _one_seed(text: str) -> int:
+    """``--seed`` of ``ablation``: one seed (``train.train.parse_seeds``'s rules)."""
+    seeds = parse_seeds(text)
+    if len(seeds) != 1:
+        raise ValueError(f"--seed must be one seed, got {text!r}")
+    return seeds[0]
+
+
+def _check_counts(args: argparse.Namespace) -> None:
+    """``--steps`` and ``--episodes``, checked before any work (and before a background start)."""
+    from train.episodes import validation_scenarios
+
+    if getattr(args, "steps", None) is not None and args.steps < 1:
+        raise ValueError(f"--steps must be an integer >= 1, got {args.steps}")
+    if getattr(args, "episodes", None) is not None:
+        try:
+            validation_scenarios(episodes=args.episodes)
+        except ValueError as err:
+            raise ValueError(f"--{err}") from None
+
+
 def _background(argv: list[str], out: Path) -> int:
-    """The same command, without ``--background``, detached; its pid in ``OUT/driver.pid``."""
+    """The same command, without ``--background`` and with ``--out`` the absolute ``out``, detached;
+    returns its pid (in ``OUT/driver.pid``) once it holds ``OUT``'s lock.  A detached driver that
+    ends first (refused, failed) is a ValueError with its log's last line; ``OUT`` in use by
+    another driver is refused before anything starts."""
     out.mkdir(parents=True, exist_ok=True)
-    command = [sys.executable, "-m", "train.driver", *(a for a in argv if a != "--background")]
+    with run_lock(out):  # RunDirectoryInUse now, not in the detached driver's log
+        pass
+    command = [sys.executable, "-m", "train.driver", *(a for a in argv if a != "--background"), "--out", str(out)]
     with (out / LOG).open("a") as log:
+        start = log.tell()
         process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
                                    cwd=Path(__file__).resolve().parents[1])
+    holder, deadline = out / LOCK_HOLDER_FILE, time.monotonic() + BACKGROUND_START_S
+    while not (holder.exists() and holder.read_text().startswith(f"pid {process.pid} ")):
+        if process.poll() is not None:
+            with (out / LOG).open() as log:
+                log.seek(start)
+                lines = log.read().strip().splitlines()
+            raise ValueError(f"the background driver ended at its start (exit {process.returncode}): "
+                             f"{lines[-1] if lines else 'no output'} (log: {out / LOG})")
+        if time.monotonic() > deadline:
+            process.kill()
+            raise ValueError(f"the background driver did not start within {BACKGROUND_START_S:.0f} s "
+                             f"(log: {out / LOG})")
+        time.sleep(0.2)
     (out / PID).write_text(f"{process.pid}\n")
     return process.pid
 
@@ -286,28 +379,39 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--reference", action="append", default=[], help="NAME=VALUE: a validation success line")
     args = parser.parse_args(argv)
+    args.out = args.out.resolve()  # once: the background driver and this one name the same folder
     try:
         if args.command == "train":  # checked before a background start, so that a bad value fails here
             _algos(args.algos)
             parse_seeds(args.seeds)
         elif args.command == "ablation":
             _algos(args.algo)
+            _one_seed(args.seed)
+        elif args.command == "report":
+            _references(args.reference)
+        elif args.command == "export":
+            _algos(args.algos)
+        _check_counts(args)
+        if args.command in ("decide", "export", "report"):
+            check_runs_dir(args.out)
         if getattr(args, "background", False):
             result = {"background_pid": _background(argv, args.out), "log": str(args.out / LOG)}
-        elif args.command == "train":
-            algos, seeds = _algos(args.algos), parse_seeds(args.seeds)
+        elif args.command in ("train", "ablation"):
             args.out.mkdir(parents=True, exist_ok=True)
-            result = train_runs(args.out, [(a, s, args.out / a / f"seed-{s}", CONFIGS[a]) for a in algos for s in seeds],
-                                args.steps)
-        elif args.command == "ablation":
-            result = ablation(_algos(args.algo)[0], int(args.seed), args.steps, args.out, args.episodes)
+            with run_lock(args.out):  # one driver per OUT
+                if args.command == "train":
+                    algos, seeds = _algos(args.algos), parse_seeds(args.seeds)
+                    result = train_runs(args.out, [(a, s, args.out / a / f"seed-{s}", CONFIGS[a])
+                                                   for a in algos for s in seeds], args.steps)
+                else:
+                    result = ablation(_algos(args.algo)[0], _one_seed(args.seed), args.steps, args.out, args.episodes)
         elif args.command == "decide":
             result = decide(args.out, args.episodes)
         elif args.command == "export":
             result = export(args.out, _algos(args.algos), args.agents_dir)
         else:
             result = report(args.out, _references(args.reference))
-    except ValueError as err:
+    except (ValueError, OSError) as err:  # OSError: RunDirectoryInUse, WorkerProcessLost, a file that cannot be read
         print(f"train.driver: {err}", file=sys.stderr)
         return 2
     print(json.dumps(result, indent=1, default=str))

@@ -13,17 +13,12 @@ episode (tested); while the pool plays, the training env's workers wait, so the 
 from __future__ import annotations
 
 import io
-import multiprocessing as mp
-import warnings
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
-from functools import partial
 from typing import Callable
 
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
-from handover_gym.vector import START_METHOD
+from handover_gym.worker_pool import WorkerPool
 from train.episodes import SELECTION_SEED, SELECTION_SUITE, play, summarize, validation_scenarios
 
 EPISODES_PER_TASK = 4  # a pool task: a few episodes, so that long and short episodes balance out
@@ -46,50 +41,45 @@ def evaluate_on_validation(reset: Callable[[], None], act: Callable[[np.ndarray]
     return summarize(validation_statuses(reset, act, episodes, env_kwargs, suite))
 
 
-_POOL_WORKER: dict = {}  # in a pool worker: its env, and the policy of the model it last loaded
+class _ValidationRunner:
+    """A validation worker's runner: its env, and the policy of the model it last loaded; plays a
+    task ``(model version, model zip bytes, [(episode index, scenario)])`` into its statuses."""
 
+    def __init__(self, algo: str, env_kwargs: dict):
+        import torch
 
-def _init_pool_worker(algo: str, env_kwargs: dict) -> None:
-    import torch
+        torch.set_num_threads(1)  # one policy per worker, one core each (train.agents.make_agent)
+        self.algo, self.env, self.version, self.policy = algo, ShadowHandoverEnv(**env_kwargs), None, None
 
-    torch.set_num_threads(1)  # one policy per worker, one core each (train.agents.make_agent)
-    _POOL_WORKER.update(algo=algo, env=ShadowHandoverEnv(**env_kwargs), version=None, policy=None)
+    def __call__(self, task: tuple) -> list[str]:
+        from train.agents import AgentPolicy, algo_class
 
-
-def _play_task(task: tuple) -> list[str]:
-    """The statuses of a task ``(model version, model zip bytes, [(episode index, scenario)])``."""
-    from train.agents import AgentPolicy, algo_class
-
-    version, model_zip, items = task
-    worker = _POOL_WORKER
-    if worker["version"] != version:
-        model = algo_class(worker["algo"]).load(io.BytesIO(model_zip), device="cpu")
-        worker.update(version=version, policy=AgentPolicy(model, worker["algo"]))
-    policy = worker["policy"]
-    return [play(worker["env"], policy.reset, policy.act, scenario, SELECTION_SEED + i) for i, scenario in items]
+        version, model_zip, items = task
+        if self.version != version:
+            model = algo_class(self.algo).load(io.BytesIO(model_zip), device="cpu")
+            self.version, self.policy = version, AgentPolicy(model, self.algo)
+        return [play(self.env, self.policy.reset, self.policy.act, scenario, SELECTION_SEED + i)
+                for i, scenario in items]
 
 
 class ValidationPool:
-    """The validation evaluations of one training run on ``workers`` spawned processes (module
-    docstring); use as a context manager, or ``close`` it.
+    """The validation evaluations of one training run on ``workers`` processes of a
+    ``handover_gym.worker_pool.WorkerPool`` (module docstring); use as a context manager, or
+    ``close`` it.
 
-    A worker that dies (killed, out of memory) breaks the pool (``concurrent.futures`` reports it
-    as ``BrokenProcessPool``, where ``multiprocessing.Pool`` would wait for its lost task for
-    ever): the pool is started anew and the evaluation played again from its first episode (its
-    statuses depend only on the model, the scenarios and the seeds), at most ``RESTARTS`` times per
-    evaluation; then ``ChildProcessError`` (an OSError: the CLI's one-line exit 2) says so."""
+    A worker that dies (killed, out of memory), or gives no answer within the pool's deadline
+    (``pool_options``: ``floor_s``, ``factor``, ``startup_s``; by default ``DEADLINE_FACTOR``
+    times the slowest task seen, at least ``DEADLINE_FLOOR_S``: a stopped or hung worker), is
+    killed and replaced, and its task (a few episodes) played again, with a
+    warning; a task lost ``MAX_TASK_ATTEMPTS`` times stops the run with ``WorkerProcessLost`` (a
+    ChildProcessError, so an OSError: the CLI's one-line exit 2)."""
 
-    RESTARTS = 1
-
-    def __init__(self, algo: str, episodes: int, env_kwargs: dict | None, workers: int):
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    def __init__(self, algo: str, episodes: int, env_kwargs: dict | None, workers: int, **pool_options):
         scenarios = validation_scenarios(SELECTION_SUITE, episodes)
         self._items = list(enumerate(scenarios))
         self._version = 0
-        self._start = partial(ProcessPoolExecutor, workers, mp_context=mp.get_context(START_METHOD),
-                              initializer=_init_pool_worker, initargs=(algo, dict(env_kwargs or {})))
-        self._pool = self._start()
+        self._pool = WorkerPool(_ValidationRunner, (algo, dict(env_kwargs or {})), workers,
+                                what="validation pool", **pool_options)
 
     def statuses(self, model) -> list[str]:
         """The status of each validation episode (in episode order) under ``model``'s deterministic policy."""
@@ -98,25 +88,16 @@ class ValidationPool:
         self._version += 1
         tasks = [(self._version, buffer.getvalue(), self._items[k:k + EPISODES_PER_TASK])
                  for k in range(0, len(self._items), EPISODES_PER_TASK)]
-        for attempt in range(self.RESTARTS + 1):
-            try:
-                # map hands the tasks to whichever worker is free and returns their results in task order
-                return [status for played in self._pool.map(_play_task, tasks) for status in played]
-            except BrokenProcessPool:
-                self._pool.shutdown(wait=True, cancel_futures=True)
-                if attempt == self.RESTARTS:
-                    break
-                warnings.warn("a validation worker process died; the pool is restarted and the evaluation played again")
-                self._pool = self._start()
-        raise ChildProcessError(f"validation pool: a worker process died in {self.RESTARTS + 1} attempts at "
-                                f"evaluation {self._version}; the run stops (rerun it to resume from its last checkpoint)")
+        played: dict[int, list[str]] = {}
+        self._pool.map(tasks, played.__setitem__)
+        return [status for k in range(len(tasks)) for status in played[k]]
 
     def evaluate(self, model) -> dict:
         """``summarize`` of ``statuses``."""
         return summarize(self.statuses(model))
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pool.close()
 
     def __enter__(self) -> "ValidationPool":
         return self

@@ -355,8 +355,8 @@ def parse_seeds(text: str) -> list[int]:
         seeds = [int(s) for s in text.split(",") if s.strip()]
     except ValueError:
         raise ValueError(f"seeds must be comma-separated integers, got {text!r}") from None
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be non-empty and without repeats, got {text!r}")
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:  # numpy's seeds are >= 0
+        raise ValueError(f"seeds must be non-empty integers >= 0 without repeats, got {text!r}")
     return seeds
 
 
