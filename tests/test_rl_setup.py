@@ -135,6 +135,32 @@ def test_normalisation_statistics_are_frozen_in_the_agents_zip(runs):
     assert ppo.policy.features_extractor.standardize.std.numpy() == pytest.approx(np.asarray(std, np.float32))
 
 
+def test_normalisation_gives_the_training_data_zero_mean_and_unit_spread():
+    """The statistics against the data's own spread, not against the function that made them
+    (issue 26, case 23).  Kills: a std made larger (``inputs.std(0) + 1.0``) or smaller, a mean off."""
+    from train.classifier import collect
+    from train.normalize import STD_FLOOR, observation_statistics
+
+    mean, std = observation_statistics(1, episodes=1)
+    inputs, _ = collect(1, frames=1)  # the same rollout (seeded), read independently
+    standardized = (inputs - np.asarray(mean)) / np.asarray(std)
+    varying = inputs.std(0) > STD_FLOOR
+    assert varying.sum() > 10
+    assert standardized.mean(0) == pytest.approx(np.zeros(inputs.shape[1]), abs=1e-4)  # float32 data
+    assert standardized.std(0)[varying] == pytest.approx(np.ones(varying.sum()), rel=1e-3)
+
+
+def test_the_decision_is_the_candidate_of_best_validation_success():
+    """Highest success first, then fewest false releases, then the higher threshold (issue 26,
+    case 22).  Kills: the worst candidate (``max`` -> ``min``), a tie broken the other way."""
+    from train.decision import best_threshold
+
+    scores = {-0.2: {"success_rate": 0.55, "false_release_rate": 0.30}, 0.0: {"success_rate": 0.70, "false_release_rate": 0.10},
+              0.3: {"success_rate": 0.70, "false_release_rate": 0.05}, 0.4: {"success_rate": 0.70, "false_release_rate": 0.05},
+              0.9: {"success_rate": 0.40, "false_release_rate": 0.00}}
+    assert best_threshold(scores) == 0.4
+
+
 def test_configs_are_undiscounted_normalised_and_shaped():
     for name in ("ppo.yml", "dqn.yml", "dqn_release_time.yml", "recurrent_ppo.yml"):
         data = yaml.safe_load((CONFIG_DIR / name).read_text())
