@@ -5,6 +5,7 @@ and every bad argument or file is a one-line error (exit 2) naming it, before an
 Each test fails on main 035272b (the case's wrong result, traceback or late check) and passes here.
 """
 
+import hashlib
 import json
 import math
 import shutil
@@ -16,13 +17,17 @@ import pytest
 
 from eval.harness import RUN_FILE, evaluate
 from handover_gym.objects import ObjectSpec
-from handover_gym.run_files import RunDirectoryInUse, file_sha256, run_lock
+from handover_gym.run_files import RunDirectoryInUse, run_lock
 from handover_gym.scenarios import Scenario
 from train import decision as decision_module
 from train import driver
 from train.agents import decision_path, make_agent, shipped_path
 
 QUIET = [Scenario(ObjectSpec("cube"), (), duration=0.5)]
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def one_line(capsys, main, argv: list[str]) -> str:
@@ -49,7 +54,7 @@ def runs(tmp_path) -> Path:
 def decision_for(best: Path, **changes) -> dict:
     """The shipped DQN's decision file, as ``decide`` writes it for ``best``, with ``changes``."""
     data = json.loads(decision_path(shipped_path("dqn")).read_text())
-    return {**data, "model_sha256": file_sha256(best), **changes}
+    return {**data, "model_sha256": sha256(best), **changes}
 
 
 def retrain(zip_path: Path) -> None:
@@ -80,7 +85,7 @@ def test_an_eval_resumed_after_a_decision_file_appeared_is_refused_naming_it(tmp
     name, out = f"dqn:{agent}", tmp_path / "run"
     evaluate(QUIET, [name], out, progress=False)
     recorded = json.loads((out / RUN_FILE).read_text())["policy_files"][name]
-    assert recorded == {"model": {"path": str(agent.resolve()), "sha256": file_sha256(agent)}, "decision": None}
+    assert recorded == {"model": {"path": str(agent.resolve()), "sha256": sha256(agent)}, "decision": None}
     decision_path(agent).write_text(json.dumps(decision_for(agent)))  # the rule would change mid-run
     with pytest.raises(ValueError, match=r"decision file .*best\.decision\.json is new"):
         evaluate(QUIET, [name], out, progress=False)
@@ -122,7 +127,7 @@ def test_a_decision_records_the_hash_of_its_zip_and_is_written_atomically(runs, 
     monkeypatch.setattr(decision_module, "write_atomically", lambda path, data: writes.append((path, data)))
     decision_module.choose_threshold("dqn", best, episodes=2)
     [(path, data)] = writes
-    assert path == decision_path(best) and json.loads(data)["model_sha256"] == file_sha256(best)
+    assert path == decision_path(best) and json.loads(data)["model_sha256"] == sha256(best)
 
 
 # --- case 7: a decision file's threshold is a finite number, its algo the zip's ----------------------
