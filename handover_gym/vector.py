@@ -395,10 +395,10 @@ class BatchedVectorEnv(VectorEnv):
         for w, conn in enumerate(self._conns, start=self._first_worker_block):  # all, so no answer is left unread
             try:
                 replies.append(_next_message(conn, self._answer_poll_s, started + bound_s - time.perf_counter()))
+            except TimeoutError:  # (an OSError: caught first)
+                self._worker_hung(w, command, bound_s)
             except (EOFError, OSError):  # its end of the pipe closed (or was reset): the worker is gone
                 self._worker_died(w)
-            except TimeoutError:
-                self._worker_hung(w, command, bound_s)
         if command in self._answered:  # a first answer (building, compiling) is not a measure of the next
             self._slowest_s = max(self._slowest_s, time.perf_counter() - started)
         self._answered.add(command)

@@ -68,7 +68,7 @@ def exit_with_parent(parent_pid: int) -> None:
     if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
         raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
     if os.getppid() != parent_pid:  # the parent died before the request took effect
-        os._exit(1)
+        sys.exit(1)
 
 
 def _worker_main(connection: Connection, parent_pid: int, runner_factory: Callable, args: tuple) -> None:

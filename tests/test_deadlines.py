@@ -20,7 +20,7 @@ import psutil
 from test_worker_loss import end_group, pool_workers
 
 ROOT = Path(__file__).resolve().parents[1]
-LIMIT_S = 150  # far above what each child takes on a loaded machine; a child alive then has hung
+LIMIT_S = 240  # far above what each child takes on a loaded machine (the validation one: 100 s at load 8)
 FLOOR_S = 2.0  # the deadline floor the children use
 STARTUP_S = 120.0  # and their workers' start (runner and first task: 40-60 s measured at load 8)
 VALIDATION_FLOOR_S = 15.0  # above a validation task of 4 episodes at load 8 (a shorter one kills it too)
@@ -72,7 +72,7 @@ from train.agents import load_model, shipped_path
 from train.selection import ValidationPool
 
 model = load_model("dqn", shipped_path("dqn"))
-with ValidationPool("dqn", 8, {"observation": "features"}, 2, floor_s=float(sys.argv[1]),
+with ValidationPool("dqn", 8, {"observation": "features"}, 2, floor_s=float(sys.argv[1]), factor=2.0,
                     startup_s=float(sys.argv[2])) as pool:
     expected = pool.statuses(model)  # warm: both workers up, each with its first task (of 4 episodes) played
     stopped = []
