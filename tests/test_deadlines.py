@@ -186,3 +186,16 @@ def test_a_stopped_vector_env_worker_is_a_one_line_error_within_its_bound_and_cl
     assert result["bound_s"] == FLOOR_S and result["step_s"] < FLOOR_S + 2 * CLOSE_WAIT_S + 2, result
     assert result["closed"] and not result["worker_alive"], result
     assert result["close_s"] < 2 * CLOSE_WAIT_S + 1 and not result["close_worker_alive"], result
+
+
+# --- training's Ray path: an address where no cluster listens ---------------------------------------
+
+def test_handover_train_on_a_ray_address_where_nothing_listens_exits_2_at_once(tmp_path):
+    """Case 1: on main ``ray.init`` retries for minutes (``gcs_client``: TimedOut)."""
+    started = time.monotonic()
+    process = subprocess.run([sys.executable, "-m", "eval.cli", "train", "--backend", "ray", "--address", "127.0.0.1:1",
+                              "--algo", "dqn", "--seeds", "0", "--out", str(tmp_path / "out")], cwd=ROOT, env=ENV,
+                             capture_output=True, text=True, timeout=60, start_new_session=True)
+    assert process.returncode == 2, process.stderr
+    assert process.stderr.strip().splitlines() == [process.stderr.strip()] and "127.0.0.1:1" in process.stderr
+    assert time.monotonic() - started < 30 and not (tmp_path / "out").exists()
