@@ -169,8 +169,8 @@ class WorkerPool:
             if not worker.ready:
                 self._failed_starts += 1
                 if self._failed_starts >= MAX_TASK_ATTEMPTS:
-                    raise WorkerProcessLost(f"{self.what}: {self._failed_starts} worker processes in a row {why} "
-                                            "before their runner was built; no task can be played")
+                    raise WorkerProcessLost(f"{self.what}: a worker process {why} before its runner was built, "
+                                            f"{self._failed_starts} times in a row; no task can be played")
             if worker.task is None:
                 return
             index, _ = worker.task
