@@ -187,16 +187,23 @@ class WorkerPool:
         while queue or busy():
             while len(self._pool) < self.workers and len(self._pool) - busy() < len(queue):
                 self._pool.append(self._start())
-            for worker in [w for w in self._pool if w.ready and w.task is None and queue]:
+            lost = False  # a worker lost here: its task is back in the queue, to be handed out at once
+            for worker in [w for w in self._pool if w.ready and w.task is None]:
+                if not queue:
+                    break
                 worker.task, worker.started_s = queue.popleft(), time.monotonic()
                 try:
                     worker.connection.send(worker.task[1])
                 except OSError:  # it died idle
                     lose(worker, "died")
+                    lost = True
             now = time.monotonic()
             for worker in [w for w in self._pool if (w.task is not None or not w.ready) and self._deadline(w) <= now]:
                 lose(worker, f"gave no answer within {self._deadline(worker) - worker.started_s:.0f} s (hung or "
                              "stopped) and was killed")
+                lost = True
+            if lost:
+                continue
             timeout = min((self._deadline(w) for w in self._pool if w.task is not None or not w.ready),
                           default=now + self.floor_s) - time.monotonic()
             ready = set(wait([w.connection for w in self._pool] + [w.process.sentinel for w in self._pool],
