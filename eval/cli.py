@@ -159,8 +159,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "loads a run's file)")
     ev.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
     ev.add_argument("--workers", type=int, default=None,
-                    help="worker processes (default 2; at most the cores available, about 200 MB each), "
-                    "or Ray actors (default: one per CPU of the cluster)")
+                    help="worker processes (default 2; at most the cores available), each with its env and policies: "
+                    "measured peak RSS 445 MiB per worker with baselines only, 530 MiB with learned agents "
+                    "(torch; PSS 270 / 350 MiB), and this process as much again; or Ray actors (default: "
+                    "one per CPU of the cluster)")
     ev.add_argument("--backend", choices=("local", "ray"), default="local",
                     help="local processes (default) or a Ray cluster (needs the 'distributed' extra)")
     ev.add_argument("--address", default=None,

@@ -64,7 +64,8 @@ RECORD_KEYS = ("index", "policy", "seed", "scenario", "has_pull", "status", *OUT
 
 def worker_processes(requested: int, tasks: int) -> int:
     """How many worker processes play ``tasks`` episodes: ``requested``, capped at the cores
-    available (each process holds an env of about 200 MB and keeps one core busy) and at ``tasks``."""
+    available (each process holds an env and its policies -- peak RSS 445 MiB with baselines, 530 MiB
+    with learned agents, measured (issue 26) -- and keeps one core busy) and at ``tasks``."""
     return max(1, min(requested, available_cores(), tasks))
 
 
