@@ -118,8 +118,9 @@ def test_an_idle_worker_killed_loses_nothing_and_hangs_nothing(tmp_path):
 def test_a_task_that_always_kills_its_worker_ends_the_run_with_an_error():
     result = run_tasks([["ok", 0], ["die", ""], ["ok", 1]])
     assert result["outcome"].startswith("WorkerProcessLost: handover eval: a worker process died or hung 3 times playing task 1 of 3")
-    assert "1 tasks are not recorded" in result["outcome"]
-    assert sorted(result["tasks"]) == [["ok", 0], ["ok", 1]]
+    # the failing task goes back to the front of the queue: ok 1 may still be waiting when the third worker dies
+    assert ["die", ""] not in result["tasks"] and set(map(tuple, result["tasks"])) <= {("ok", 0), ("ok", 1)}
+    assert f"{3 - len(result['tasks'])} tasks are not recorded" in result["outcome"]
 
 
 QUIET = [Scenario(ObjectSpec("cube"), (), duration=0.5 + 0.1 * k) for k in range(4)]
