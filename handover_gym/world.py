@@ -274,6 +274,11 @@ class World:
         self._finger_jacobian_views = tuple((f.biotac_body_id, self._jacp[:, f.dof_slice], f.finger_slice)
                                             for f in self.fingers)
         self.physics_time_s = 0.0  # wall time spent inside mj_step (for the benchmark)
+        # When set, ``step`` keeps the integration state before its last substep in
+        # ``last_substep_state`` (``snapshot``: the one state from which ``replay_last_substep``
+        # rebuilds every derived quantity of the step bit for bit).
+        self.keep_last_substep_state = False
+        self.last_substep_state: np.ndarray | None = None
         self._warning_counts = np.zeros(len(_INSTABILITY_WARNINGS), dtype=int)
         # Views into MjData (its buffers never move: the data is reset and restored in place), so
         # that the per-sample code does not build them anew.
@@ -353,11 +358,27 @@ class World:
         self._warning_counts[:] = 0
         mujoco.mj_forward(self.model, self.data)
 
+    def replay_last_substep(self, state: np.ndarray) -> None:
+        """Restore the data as a ``step`` left it, from the ``last_substep_state`` it kept: the
+        integration state before the last substep, then that substep.  Unlike ``set_state`` (whose
+        ``mj_forward`` computes the derived quantities at the restored state), this rebuilds them
+        as ``mj_step`` left them (contacts, sensors and frames of the substep's start), which is
+        what the next sample reads."""
+        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self._warning_counts[:] = 0
+        mujoco.mj_step(self.model, self.data, 1)
+
     # -- stepping ----------------------------------------------------------------------------
     def step(self, nstep: int) -> None:
         """Advance ``nstep`` physics steps (in C) and raise ``PhysicsInstability`` on trouble."""
         start = time.perf_counter()
-        mujoco.mj_step(self.model, self.data, nstep)
+        if self.keep_last_substep_state and nstep > 1:  # the same substeps, split (mj_step loops them)
+            mujoco.mj_step(self.model, self.data, nstep - 1)
+            self.last_substep_state = self.get_state()
+            mujoco.mj_step(self.model, self.data, 1)
+        else:
+            mujoco.mj_step(self.model, self.data, nstep)
         self.physics_time_s += time.perf_counter() - start
         trouble = _step_trouble(self._warning_number, _INSTABILITY_WARNING_IDX, self._warning_counts, self._qacc)
         if trouble == _STEP_WARNED:

@@ -1,0 +1,354 @@
+"""Record each episode once, replay every release exactly (the stopping structure).
+
+Until a policy releases, the hand holds and the world runs as under ``never``: the action is
+{hold, release} and a release is final.  A policy's episode is therefore the never-release rollout
+up to its release step ``k``, then that release's branch.  This module holds:
+
+- ``RecordedEpisode``: one never-release rollout of ``ShadowHandoverEnv`` — the per-sample
+  inputs of every observation mode (``forces``: ᴮf and ᴱf as the observation window holds them,
+  float64; ``raw``: the tared BioTac counts over ``COUNT_SCALE``, float32, exactly the ``raw``
+  observation's values), the ``info`` ground truth of every step, the never-release end, and
+  ``snapshot.Snapshot``s every ``stride`` steps (zlib-compressed pickles).
+  ``observations(mode, window)`` rebuilds the observation sequence of any mode and window with
+  the env's own ``ObservationBuilder``: equal to the env's, bit for bit.
+- ``play_release``: the episode of a policy that releases at step ``k`` (acts 1 on observation
+  ``k``, observation 0 being reset's), played from the nearest snapshot at or before ``k``: the
+  same steps, outcome and reward as a full play.
+- ``label``: what a release at every step earns (status, latency, reward), from branches.  The
+  status is piecewise constant in ``k``, so it is played on a grid (every ``LABEL_GRID`` steps,
+  and around every change of the ground truth: the pull's onset, ``receiver_can_carry``, the events
+  in progress) and each grid interval whose ends differ is bisected until its change point is
+  between two adjacent played steps.  Latency and reward within a segment follow from the status
+  and the release time, with the env's own arithmetic.  A segment shorter than the grid that
+  starts and ends inside one grid interval would be missed; ``eval.replay_check`` measures how
+  often that happens against full plays.
+- ``Dataset``: recorded episodes with the env arguments that made them, written to and read from
+  one file (``save``/``load``; format below).
+
+Which env arguments a recording fixes (``PHYSICS_KWARGS``): everything that changes what happens
+(version, controller, force source, noise, patience, force limit, rewards, grasp bank, object,
+sampler).  ``observation`` and ``window`` are not among them: a recording serves every mode.
+
+**Stride.**  A snapshot every ``DEFAULT_STRIDE`` = 20 steps (0.2 s): a branch then replays on
+average 9.5 hold steps before its release, against 20-100 steps after it (a handover is confirmed
+0.2 s after the object leaves the fingers, a false release after the fall or 1 s), and a
+snapshot (about 20 kB pickled, about 7 kB compressed) costs about 350 bytes per step.
+
+**File format** (``Dataset.save``): one pickle (protocol 5) of ``{"format": FORMAT, "env_kwargs":
+dict, "stride": int, "episodes": [RecordedEpisode, ...]}``; each episode's ``snapshots`` maps the
+step to a zlib-compressed pickle of its ``Snapshot``.  Pickle runs code when loaded: load only
+recordings you made.
+"""
+
+from __future__ import annotations
+
+import pickle
+import time
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from handover_gym import snapshot
+from handover_gym.env import ShadowHandoverEnv
+from handover_gym.observations import COUNT_SCALE, ObservationBuilder, observation_shape
+from handover_gym.run_files import write_atomically
+from handover_gym.scenarios import Scenario
+
+FORMAT = "handover_gym.replay/1"
+PHYSICS_KWARGS = ("object", "version", "controller", "force_source", "noise_scale", "sampler", "reward",
+                  "patience_s", "force_limit_N", "grasp_bank_size")
+DEFAULT_STRIDE = 20
+LABEL_GRID = 25  # steps between played releases of the label search's first pass (0.25 s)
+TRUNCATED = "truncated"  # the status of a branch (or a rollout) whose physics became unstable
+
+
+def physics_kwargs(env_kwargs: dict) -> dict:
+    """The part of ``ShadowHandoverEnv`` arguments that a recording fixes (``PHYSICS_KWARGS``);
+    another key but ``observation`` and ``window`` raises ValueError naming it."""
+    allowed = PHYSICS_KWARGS + ("observation", "window")
+    unknown = sorted(set(env_kwargs) - set(allowed))
+    if unknown:
+        raise ValueError(f"env_kwargs: unknown or not recordable key(s) {unknown}; allowed keys are {list(allowed)}")
+    return {key: value for key, value in env_kwargs.items() if key in PHYSICS_KWARGS}
+
+
+def recording_env(env_kwargs: dict | None = None) -> ShadowHandoverEnv:
+    """The env that records and plays branches: ``env_kwargs``' physics, the ``raw`` observation
+    with the BioTac (so that its window holds the raw counts; ``forces`` with the oracle) and the
+    smallest window (only its newest row is read)."""
+    kwargs = physics_kwargs(env_kwargs or {})
+    mode = "raw" if kwargs.get("force_source", "biotac") == "biotac" else "forces"
+    return ShadowHandoverEnv(**kwargs, observation=mode, window=2)
+
+
+@dataclass
+class Labels:
+    """What a release at step ``k`` (0 <= k < steps) earns, as full plays give it."""
+
+    status: np.ndarray  # (steps,) str: the outcome's status (or "truncated")
+    latency_s: np.ndarray  # (steps,) float64: release time - pull onset for a handover, else NaN
+    reward: np.ndarray  # (steps,) float64: the env's reward
+    played: np.ndarray  # (steps,) bool: the steps whose release was played (the others inferred)
+    wall_s: float  # the label search's wall time
+
+    @property
+    def handover(self) -> np.ndarray:
+        return self.status == "handover"
+
+
+@dataclass
+class RecordedEpisode:
+    """One never-release rollout (module docstring).  Arrays have one row per observation: row 0
+    is reset's, row k the observation after k env steps; ``steps`` env steps in all."""
+
+    index: int  # the scenario's place in its suite
+    seed: int
+    scenario: dict
+    forces: np.ndarray  # (steps + 1, 18) float64: ᴮf (9) then ᴱf (9) of each sample, N
+    raw: np.ndarray | None  # (steps + 1, 3, 20) float32: tared PDC and electrodes / COUNT_SCALE
+    time_s: np.ndarray  # (steps + 1,)
+    pull_in_progress: np.ndarray  # (steps + 1,) bool
+    receiver_can_carry: np.ndarray  # (steps + 1,) bool
+    active_events: list[tuple[str, ...]]  # steps + 1 entries
+    end_status: str  # the never-release outcome's status, or "truncated"
+    end_reward: float
+    end_outcome: dict | None  # info["outcome"] of the last step (None when truncated)
+    truncation_reason: str | None
+    snapshots: dict[int, bytes]  # step -> zlib(pickle(Snapshot))
+    record_wall_s: float
+    labels: Labels | None = None
+    _observation_cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def steps(self) -> int:
+        return len(self.time_s) - 1
+
+    def snapshot_at_or_before(self, k: int) -> snapshot.Snapshot | None:
+        """The latest snapshot at a step <= ``k`` (None: reset is the latest)."""
+        steps = [s for s in self.snapshots if s <= k]
+        return pickle.loads(zlib.decompress(self.snapshots[max(steps)])) if steps else None
+
+    def observations(self, mode: str = "features", window: int = 5) -> np.ndarray:
+        """(steps + 1, *observation_shape) float32: what the env in ``mode`` with ``window``
+        returns at reset and after each step (built by its ``ObservationBuilder``; cached)."""
+        key = (mode, window)
+        if key not in self._observation_cache:
+            self._observation_cache[key] = self._build_observations(mode, window)
+        return self._observation_cache[key]
+
+    def _build_observations(self, mode: str, window: int) -> np.ndarray:
+        shape = observation_shape(mode, window)
+        if mode == "raw" and self.raw is None:
+            raise ValueError("observation 'raw' needs a recording made with the biotac force source")
+        out = np.empty((self.steps + 1, *shape), np.float32)
+        if mode == "raw":  # the raw observation is the window of the recorded per-sample values
+            padded = np.concatenate([np.repeat(self.raw[:1], window - 1, axis=0), self.raw])
+            for k in range(self.steps + 1):
+                out[k] = padded[k:k + window]
+            return out
+        forces = self.forces.reshape(-1, 2, 3, 3)
+        builder = ObservationBuilder(mode, window)
+        builder.reset(forces[0, 0], forces[0, 1], None)
+        out[0] = builder.observation()
+        for k in range(1, self.steps + 1):
+            builder.push(forces[k, 0], forces[k, 1], None)
+            out[k] = builder.observation()
+        return out
+
+    def info(self, k: int) -> dict:
+        """``info``'s ground truth of observation ``k`` (released False: the rollout never releases)."""
+        return {"time_s": float(self.time_s[k]), "active_events": list(self.active_events[k]),
+                "pull_in_progress": bool(self.pull_in_progress[k]),
+                "receiver_can_carry": bool(self.receiver_can_carry[k]), "released": False}
+
+    def oracle_step(self) -> int | None:
+        """The earliest step whose release hands over (privileged: reads the labels)."""
+        if self.labels is None:
+            raise ValueError("oracle_step needs the episode's labels (record with labels)")
+        steps = np.flatnonzero(self.labels.handover)
+        return int(steps[0]) if len(steps) else None
+
+
+def _raw_row(env: ShadowHandoverEnv) -> np.ndarray:
+    return (env.observations.raw_window[-1] / COUNT_SCALE).astype(np.float32)
+
+
+def record_episode(env: ShadowHandoverEnv, scenario: Scenario, seed: int, index: int = 0,
+                   stride: int = DEFAULT_STRIDE) -> RecordedEpisode:
+    """The never-release rollout of ``scenario`` with ``seed`` on ``env`` (a ``recording_env``),
+    with a snapshot every ``stride`` steps."""
+    if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
+        raise ValueError(f"stride must be an integer >= 1 step, got {stride!r}")
+    started = time.perf_counter()
+    with_raw = env.observation_mode == "raw"
+    _, info = env.reset(seed=seed, options={"scenario": scenario})
+    snapshot.start_recording(env)
+    forces, raw, infos, snapshots = [env.observations.forces_window[-1].copy()], [], [info], {}
+    if with_raw:
+        raw.append(_raw_row(env))
+    step, reward, truncated = 0, 0.0, False
+    try:
+        while True:
+            _, reward, terminated, truncated, info = env.step(0)
+            step += 1
+            forces.append(env.observations.forces_window[-1].copy())
+            if with_raw:
+                raw.append(_raw_row(env))
+            infos.append(info)
+            if terminated or truncated:
+                break
+            if step % stride == 0:
+                snapshots[step] = zlib.compress(pickle.dumps(snapshot.take(env, step), protocol=5))
+    finally:
+        snapshot.stop_recording(env)
+    outcome = info.get("outcome")
+    return RecordedEpisode(
+        index=index, seed=seed, scenario=scenario.to_dict(), forces=np.array(forces),
+        raw=np.array(raw) if with_raw else None, time_s=np.array([i["time_s"] for i in infos]),
+        pull_in_progress=np.array([i["pull_in_progress"] for i in infos]),
+        receiver_can_carry=np.array([i["receiver_can_carry"] for i in infos]),
+        active_events=[tuple(i["active_events"]) for i in infos],
+        end_status=TRUNCATED if truncated else outcome["status"], end_reward=float(reward), end_outcome=outcome,
+        truncation_reason=info.get("truncation_reason"), snapshots=snapshots,
+        record_wall_s=time.perf_counter() - started)
+
+
+@dataclass
+class Branch:
+    """A full play's end, had the policy released at ``release_step`` (None: never)."""
+
+    release_step: int | None
+    status: str
+    reward: float
+    outcome: dict | None  # info["outcome"] (None when truncated)
+    truncation_reason: str | None
+    steps: int  # env steps of the whole episode
+    time_s: float  # the last step's time
+    played_steps: int  # env steps this replay played (0 for the never-release end)
+
+
+def play_release(env: ShadowHandoverEnv, episode: RecordedEpisode, k: int | None) -> Branch:
+    """The end of the episode of a policy that releases at step ``k`` (None: never), played on
+    ``env`` (a ``recording_env`` of the episode's arguments) from the nearest snapshot."""
+    if k is None:
+        return Branch(None, episode.end_status, episode.end_reward, episode.end_outcome, episode.truncation_reason,
+                      episode.steps, float(episode.time_s[-1]), 0)
+    if not 0 <= k < episode.steps:
+        raise ValueError(f"release step must be in [0, {episode.steps}) for this episode, got {k}")
+    env.reset(seed=episode.seed, options={"scenario": episode.scenario})
+    saved = episode.snapshot_at_or_before(k)
+    step = 0
+    if saved is not None:
+        snapshot.restore(env, saved)
+        step = saved.step
+    start = step
+    while True:
+        _, reward, terminated, truncated, info = env.step(1 if step == k else 0)
+        step += 1
+        if terminated or truncated:
+            break
+    outcome = info.get("outcome")
+    return Branch(k, TRUNCATED if truncated else outcome["status"], float(reward), outcome,
+                  info.get("truncation_reason"), step, float(info["time_s"]), step - start)
+
+
+def _truth_changes(episode: RecordedEpisode) -> set[int]:
+    """The steps next to a change of the ground truth (pull onset, ``receiver_can_carry``, the
+    events in progress): where a release's outcome may change."""
+    changes = set()
+    for series in (episode.pull_in_progress, episode.receiver_can_carry):
+        changes.update(int(k) for k in np.flatnonzero(series[1:] != series[:-1]) + 1)
+    changes.update(k for k in range(1, len(episode.active_events))
+                   if episode.active_events[k] != episode.active_events[k - 1])
+    return {j for k in changes for j in (k - 1, k, k + 1)}
+
+
+def label(env: ShadowHandoverEnv, episode: RecordedEpisode, grid: int = LABEL_GRID) -> Labels:
+    """The release labels of every step (module docstring), played on ``env`` (a
+    ``recording_env`` of the episode's arguments); stored in ``episode.labels`` and returned."""
+    started = time.perf_counter()
+    n = episode.steps
+    played: dict[int, Branch] = {}
+
+    def status(k: int) -> str:
+        if k not in played:
+            played[k] = play_release(env, episode, k)
+        return played[k].status
+
+    def refine(a: int, b: int) -> None:  # the change points between a and b, both played
+        if b - a <= 1 or status(a) == status(b):
+            return
+        m = (a + b) // 2
+        status(m)
+        refine(a, m)
+        refine(m, b)
+
+    points = sorted({k for k in _truth_changes(episode) if 0 <= k < n} | set(range(0, n, grid)) | {n - 1})
+    for k in points:
+        status(k)
+    for a, b in zip(points, points[1:]):
+        refine(a, b)
+    known = sorted(played)
+    statuses = np.empty(n, dtype=object)
+    for a, b in zip(known, known[1:] + [n]):
+        statuses[a:b] = played[a].status
+    pull = Scenario.from_dict(episode.scenario).pull
+    latency = np.full(n, np.nan)
+    reward = np.empty(n)
+    for k in range(n):
+        if statuses[k] == "handover":
+            latency[k] = float(episode.time_s[k]) - pull.start  # the tracker's release time - onset
+        reward[k] = 0.0 if statuses[k] == TRUNCATED else env._reward(statuses[k], latency[k])
+    mask = np.zeros(n, bool)
+    mask[known] = True
+    episode.labels = Labels(statuses.astype(str), latency, reward, mask, time.perf_counter() - started)
+    return episode.labels
+
+
+@dataclass
+class Dataset:
+    """Recorded episodes of one set of env arguments (``physics_kwargs``)."""
+
+    env_kwargs: dict
+    stride: int
+    episodes: list[RecordedEpisode]
+
+    def save(self, path: Path | str) -> int:
+        """Write the dataset to ``path`` (atomically; format in the module docstring); its size in bytes."""
+        payload = pickle.dumps({"format": FORMAT, "env_kwargs": self.env_kwargs, "stride": self.stride,
+                                "episodes": [_without_cache(e) for e in self.episodes]}, protocol=5)
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        write_atomically(Path(path), payload)
+        return len(payload)
+
+    @classmethod
+    def load(cls, path: Path | str) -> Dataset:
+        with open(path, "rb") as f:
+            data = pickle.load(f)
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            raise ValueError(f"{path}: not a {FORMAT} recording")
+        return cls(data["env_kwargs"], data["stride"], data["episodes"])
+
+
+def _without_cache(episode: RecordedEpisode) -> RecordedEpisode:
+    copy = RecordedEpisode(**{k: v for k, v in vars(episode).items() if k != "_observation_cache"})
+    return copy
+
+
+def record(scenarios: list[Scenario], seeds: list[int], env_kwargs: dict | None = None,
+           stride: int = DEFAULT_STRIDE, with_labels: bool = True, indices: list[int] | None = None) -> Dataset:
+    """Record (and label, unless ``with_labels`` is False) each scenario with its seed."""
+    if len(scenarios) != len(seeds):
+        raise ValueError(f"one seed per scenario: {len(scenarios)} scenarios, {len(seeds)} seeds")
+    kwargs = physics_kwargs(env_kwargs or {})
+    env = recording_env(kwargs)
+    episodes = []
+    for k, (scenario, seed) in enumerate(zip(scenarios, seeds)):
+        episode = record_episode(env, scenario, seed, k if indices is None else indices[k], stride)
+        if with_labels:
+            label(env, episode)
+        episodes.append(episode)
+    env.close()
+    return Dataset(kwargs, stride, episodes)
