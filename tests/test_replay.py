@@ -1,0 +1,147 @@
+"""Record once, replay exactly (issue 23): snapshots, recorded observations, release labels."""
+
+import numpy as np
+import pytest
+
+from handover_gym import replay, snapshot
+from handover_gym.env import ShadowHandoverEnv
+from handover_gym.objects import SHAPES, ObjectSpec
+from handover_gym.scenarios import NON_PULL_EVENTS, PerturbationEvent, Scenario
+
+PATIENCE_S = 0.8  # short episodes: a pull at 0.7 s is missed at 1.5 s
+
+
+def short_scenario(k: int) -> Scenario:
+    """Episode ``k``: one non-pull event (every type in turn) at 0.15 s, then a pull at 0.7 s (or
+    none, every fifth episode, so that the no-pull outcomes are there too)."""
+    event_type = NON_PULL_EVENTS[k % len(NON_PULL_EVENTS)]
+    magnitude = 0.05 if event_type.startswith("rotate") else 1.5
+    events = [PerturbationEvent(event_type, 0.15, 0.4, magnitude)]
+    if k % 5 != 4:
+        events.append(PerturbationEvent("pull", 0.7, 0.4, 4.0, grip_time=0.1 + 0.05 * (k % 4)))
+    # a pull's scenario must last its onset + the scenario's own 2 s patience; the env's shorter
+    # patience (PATIENCE_S) ends the episode at 1.5 s
+    return Scenario(ObjectSpec(SHAPES[k % len(SHAPES)]), tuple(events), duration=2.7 if len(events) > 1 else 1.2)
+
+
+def full_play(env, scenario, seed, release_step):
+    """Every step's (observation, reward, terminated, truncated, info) of a full play."""
+    observation, _ = env.reset(seed=seed, options={"scenario": scenario})
+    steps, k = [], 0
+    while True:
+        result = env.step(1 if k == release_step else 0)
+        steps.append(result)
+        k += 1
+        if result[2] or result[3]:
+            return steps
+
+
+def assert_same_steps(a, b):
+    assert len(a) == len(b)
+    for (obs_a, *rest_a), (obs_b, *rest_b) in zip(a, b):
+        assert np.array_equal(obs_a, obs_b)
+        assert rest_a == rest_b  # reward, terminated, truncated and the info dict, float for float
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_a_branch_from_a_snapshot_equals_the_full_play(version):
+    """10 episodes per version (every event type, with and without a pull) x 3 release steps
+    (during the event, in the pull, late), each branch restored into another env from a snapshot
+    taken 5-15 steps before the release: every later step equals the full play's."""
+    reference = ShadowHandoverEnv(version=version, patience_s=PATIENCE_S)
+    recorder = ShadowHandoverEnv(version=version, patience_s=PATIENCE_S)
+    brancher = ShadowHandoverEnv(version=version, patience_s=PATIENCE_S)
+    statuses = set()
+    for k in range(10):
+        scenario, seed = short_scenario(k + 10 * version), 100 + k
+        release_steps = (35, 75 + k, 115)
+        recorder.reset(seed=seed, options={"scenario": scenario})
+        snapshot.start_recording(recorder)
+        snapshots = {}
+        for step in range(1, max(release_steps) + 1):
+            recorder.step(0)
+            if step % 20 == 0:
+                snapshots[step] = snapshot.take(recorder, step)
+        for release in release_steps:
+            expected = full_play(reference, scenario, seed, release)
+            start = max(s for s in snapshots if s <= release)
+            brancher.reset(seed=seed, options={"scenario": scenario})
+            snapshot.restore(brancher, snapshots[start])
+            branch, step = [], start
+            while True:
+                branch.append(brancher.step(1 if step == release else 0))
+                step += 1
+                if branch[-1][2] or branch[-1][3]:
+                    break
+            assert_same_steps(expected[start:], branch)
+            statuses.add(expected[-1][4]["outcome"]["status"])
+    assert {"false_release", "handover"} <= statuses
+
+
+def test_a_snapshot_is_refused_at_reset_or_without_recording():
+    env = ShadowHandoverEnv()
+    env.reset(seed=0, options={"scenario": short_scenario(0)})
+    env.step(0)
+    with pytest.raises(ValueError, match="start_recording"):
+        snapshot.take(env, 1)
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    """Two labelled episodes of v2 (a pull, then none) and the env that made them."""
+    env = replay.recording_env({"patience_s": PATIENCE_S})
+    episodes = [replay.record_episode(env, short_scenario(k), seed=7 + k, index=k) for k in (1, 4)]
+    for episode in episodes:
+        replay.label(env, episode)
+    return env, episodes
+
+
+@pytest.mark.parametrize("mode", ["features", "forces", "raw"])
+def test_recorded_observations_equal_the_envs_in_every_mode(recorded, mode):
+    _, episodes = recorded
+    episode = episodes[0]
+    env = ShadowHandoverEnv(observation=mode, window=7, patience_s=PATIENCE_S)
+    observation, _ = env.reset(seed=episode.seed, options={"scenario": episode.scenario})
+    observations = [observation]
+    for _ in range(episode.steps):
+        observations.append(env.step(0)[0])
+    assert np.array_equal(np.array(observations), episode.observations(mode, 7))
+
+
+def test_labels_equal_full_plays_at_every_step_of_a_slice(recorded):
+    """Every fifth step of the recorded episodes: the label's status and reward are a full play's."""
+    env, episodes = recorded
+    reference = ShadowHandoverEnv(patience_s=PATIENCE_S)
+    seen = set()
+    for episode in episodes:
+        for k in range(0, episode.steps, 5):
+            last = full_play(reference, Scenario.from_dict(episode.scenario), episode.seed, k)[-1]
+            status = "truncated" if last[3] else last[4]["outcome"]["status"]
+            assert (episode.labels.status[k], episode.labels.reward[k]) == (status, last[1]), k
+            seen.add(status)
+    assert {"false_release", "handover", "drop"} <= seen
+
+
+def test_a_branch_plays_fewer_steps_than_the_full_play(recorded):
+    env, episodes = recorded
+    episode = episodes[0]
+    k = episode.steps - 3
+    branch = replay.play_release(env, episode, k)
+    assert branch.played_steps < branch.steps - k + replay.DEFAULT_STRIDE
+    with pytest.raises(ValueError, match="release step"):
+        replay.play_release(env, episode, episode.steps)
+
+
+def test_a_dataset_round_trips_through_its_file(recorded, tmp_path):
+    env, episodes = recorded
+    dataset = replay.Dataset(replay.physics_kwargs({"patience_s": PATIENCE_S}), replay.DEFAULT_STRIDE, episodes)
+    size = dataset.save(tmp_path / "d.pkl")
+    loaded = replay.Dataset.load(tmp_path / "d.pkl")
+    assert size > 0 and loaded.env_kwargs == dataset.env_kwargs
+    assert np.array_equal(loaded.episodes[0].observations(), episodes[0].observations())
+    assert list(loaded.episodes[1].labels.status) == list(episodes[1].labels.status)
+    (tmp_path / "other.pkl").write_bytes(b"\x80\x05N.")
+    with pytest.raises(ValueError, match="not a"):
+        replay.Dataset.load(tmp_path / "other.pkl")
+    with pytest.raises(ValueError, match="window"):
+        replay.physics_kwargs({"render_mode": "rgb_array"})
