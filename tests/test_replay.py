@@ -109,12 +109,14 @@ def test_recorded_observations_equal_the_envs_in_every_mode(recorded, mode):
 
 
 def test_labels_equal_full_plays_at_every_step_of_a_slice(recorded):
-    """Every fifth step of the recorded episodes: the label's status and reward are a full play's."""
+    """Every tenth step of the recorded episodes and both sides of every change of the labels:
+    the label's status and reward are a full play's."""
     env, episodes = recorded
     reference = ShadowHandoverEnv(patience_s=PATIENCE_S)
     seen = set()
     for episode in episodes:
-        for k in range(0, episode.steps, 5):
+        changes = np.flatnonzero(episode.labels.status[1:] != episode.labels.status[:-1])
+        for k in sorted(set(range(0, episode.steps, 10)) | set(changes) | set(changes + 1)):
             last = full_play(reference, Scenario.from_dict(episode.scenario), episode.seed, k)[-1]
             status = "truncated" if last[3] else last[4]["outcome"]["status"]
             assert (episode.labels.status[k], episode.labels.reward[k]) == (status, last[1]), k
@@ -145,3 +147,81 @@ def test_a_dataset_round_trips_through_its_file(recorded, tmp_path):
         replay.Dataset.load(tmp_path / "other.pkl")
     with pytest.raises(ValueError, match="window"):
         replay.physics_kwargs({"render_mode": "rgb_array"})
+
+
+def fixed_step_policy(release_step):
+    return lambda k, observation: int(k == release_step)
+
+
+def load_change_policy(threshold):
+    """Release at the first observation whose load change Δᴮf_L exceeds ``threshold`` (scaled)."""
+    from handover_gym.observations import LOAD_CHANGE
+
+    return lambda k, observation: int(observation[LOAD_CHANGE] > threshold)
+
+
+def episode_return(env, policy, reset_kwargs):
+    observation, _ = env.reset(**reset_kwargs)
+    total, k = 0.0, 0
+    while True:
+        observation, reward, terminated, truncated, _ = env.step(policy(k, observation))
+        total += reward
+        k += 1
+        if terminated or truncated:
+            return total
+
+
+@pytest.fixture(scope="module")
+def dataset(recorded):
+    _, episodes = recorded
+    return replay.Dataset(replay.physics_kwargs({"patience_s": PATIENCE_S}), replay.DEFAULT_STRIDE, episodes)
+
+
+def test_the_replay_env_returns_what_the_real_env_returns_for_the_same_policy(dataset):
+    import gymnasium as gym
+
+    from handover_gym.replay_env import ReplayHandoverEnv
+
+    real = ShadowHandoverEnv(patience_s=PATIENCE_S)
+    replayed = gym.make("handover_gym/ReplayHandover-v0", dataset=dataset)
+    assert isinstance(replayed.unwrapped, ReplayHandoverEnv)
+    policies = [fixed_step_policy(s) for s in (3, 60, 80, 95, 10**6)] + [load_change_policy(t) for t in (0.02, 0.1)]
+    returns = set()
+    for index, episode in enumerate(dataset.episodes):
+        for policy in policies:
+            expected = episode_return(real, policy, {"seed": episode.seed, "options": {"scenario": episode.scenario}})
+            assert episode_return(replayed, policy, {"options": {"episode": index}}) == expected
+            returns.add(expected)
+    assert len(returns) >= 3  # handovers at several latencies, failures, held
+    with pytest.raises(ValueError, match="episode"):
+        replayed.reset(options={"episode": 2})
+
+
+def test_the_vector_replay_env_steps_each_env_as_the_single_env(dataset):
+    from handover_gym.replay_env import ReplayHandoverEnv, ReplayVectorEnv
+
+    vector = ReplayVectorEnv(dataset, num_envs=6, seed=3)
+    single = ReplayHandoverEnv(dataset)
+    observations = vector.reset()
+    rng = np.random.default_rng(0)
+    # per env: its episode's actions so far, replayed on the single env when the episode ends
+    episodes, actions, totals = vector.episode.copy(), [[] for _ in range(6)], np.zeros(6)
+    checked = 0
+    for _ in range(400):
+        act = (rng.random(6) < 0.02).astype(np.int64)
+        for i in range(6):
+            actions[i].append(int(act[i]))
+        observations, rewards, terminated, truncated, _ = vector.step(act)
+        totals += rewards
+        for i in np.flatnonzero(terminated | truncated):
+            replayed = iter(actions[i])
+            assert episode_return(single, lambda k, o: next(replayed), {"options": {"episode": int(episodes[i])}}) \
+                == totals[i]
+            checked += 1
+            actions[i], totals[i], episodes[i] = [], 0.0, vector.episode[i]
+        for i in range(6):
+            k = vector.k[i]
+            assert np.array_equal(observations[i], dataset.episodes[vector.episode[i]].observations()[k])
+    assert checked >= 6
+    with pytest.raises(ValueError, match="actions"):
+        vector.step(np.full(6, 0.5))
