@@ -301,9 +301,13 @@ def summary_markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+PLAYS = ("full", "replay")  # how ``evaluate`` plays: every episode anew, or recorded once (``eval.replay_harness``)
+
+
 def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path | str, workers: int | None = 1,
              seed: int = 0, policy_factory: Callable | None = None, env_kwargs: dict | None = None,
-             progress: bool = True, backend: str = "local", address: str | None = None) -> dict:
+             progress: bool = True, backend: str = "local", address: str | None = None,
+             play: str = "full") -> dict:
     """Play every policy on every scenario, record each episode, and return the summary.
 
     Guarantees:
@@ -333,7 +337,12 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
       the name asked for.  ``env_kwargs`` must be JSON-able (it goes into ``run.json``).
     * ``summary.json`` (``summarize``) and ``summary.md`` (``summary_markdown``) are written when all
       episodes are done; the summary is returned.  ``progress``: a tqdm bar counting episodes.
+    * ``play`` ``"replay"``: each episode is recorded once and every policy scored on it, only its
+      release played (``eval.replay_harness``); the records are the full play's (``"full"``) but
+      for ``wall_s``.  A task is then an episode (all its policies), not a (policy, episode).
     """
+    if play not in PLAYS:
+        raise ValueError(f"play must be one of {PLAYS}, got {play!r}")
     scenarios, policy_names, out_dir = list(scenarios), list(policy_names), Path(out_dir)
     env_kwargs = {} if env_kwargs is None else env_kwargs
     if not scenarios:
@@ -359,11 +368,11 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
     out_dir.mkdir(parents=True, exist_ok=True)
     with run_lock(out_dir):
         return _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_factory, env_kwargs,
-                                progress, run, backend, address)
+                                progress, run, backend, address, play)
 
 
 def _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_factory, env_kwargs, progress,
-                     run, backend, address) -> dict:
+                     run, backend, address, play="full") -> dict:
     """``evaluate`` once its arguments are checked and ``out_dir``'s lock is held."""
     run_path, episodes_path = out_dir / RUN_FILE, out_dir / EPISODES_FILE
     if run_path.exists():
@@ -396,10 +405,23 @@ def _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_fac
             bar.update()
 
         runner_args = (env_kwargs, policy_factory, policy_names)
+        runner = _EpisodeRunner
+        if play == "replay":  # one task per episode, returning the records of its policies
+            from eval.replay_harness import ReplayRunner
+
+            by_episode: dict[int, list[str]] = {}
+            for name, index, _, _ in tasks:
+                by_episode.setdefault(index, []).append(name)
+            tasks = [(names, index, scenarios[index], seed + index) for index, names in by_episode.items()]
+            runner, record_one = ReplayRunner, record
+
+            def record(episodes: list[dict]) -> None:
+                for episode in episodes:
+                    record_one(episode)
         if backend == "ray":
-            run_ray(tasks, record, _EpisodeRunner, runner_args, workers=workers, address=address)
+            run_ray(tasks, record, runner, runner_args, workers=workers, address=address)
         else:
-            run_local(tasks, record, _EpisodeRunner, runner_args, workers=worker_processes(workers, len(tasks)))
+            run_local(tasks, record, runner, runner_args, workers=worker_processes(workers, len(tasks)))
 
     records = [finished[(name, index)] for name in policy_names for index in range(len(scenarios))]
     summary = summarize(records, policy_names)

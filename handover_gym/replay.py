@@ -106,6 +106,7 @@ class RecordedEpisode:
     index: int  # the scenario's place in its suite
     seed: int
     scenario: dict
+    sampled: bool  # the env drew the scenario at reset (reset with the seed only), else it was given
     forces: np.ndarray  # (steps + 1, 18) float64: ᴮf (9) then ᴱf (9) of each sample, N
     raw: np.ndarray | None  # (steps + 1, 3, 20) float32: tared PDC and electrodes / COUNT_SCALE
     time_s: np.ndarray  # (steps + 1,)
@@ -124,6 +125,10 @@ class RecordedEpisode:
     @property
     def steps(self) -> int:
         return len(self.time_s) - 1
+
+    def reset_kwargs(self) -> dict:
+        """``reset``'s arguments that start this episode again."""
+        return {"seed": self.seed} if self.sampled else {"seed": self.seed, "options": {"scenario": self.scenario}}
 
     def snapshot_at_or_before(self, k: int) -> snapshot.Snapshot | None:
         """The latest snapshot at a step <= ``k`` (None: reset is the latest)."""
@@ -175,15 +180,17 @@ def _raw_row(env: ShadowHandoverEnv) -> np.ndarray:
     return (env.observations.raw_window[-1] / COUNT_SCALE).astype(np.float32)
 
 
-def record_episode(env: ShadowHandoverEnv, scenario: Scenario, seed: int, index: int = 0,
+def record_episode(env: ShadowHandoverEnv, scenario: Scenario | None, seed: int, index: int = 0,
                    stride: int = DEFAULT_STRIDE) -> RecordedEpisode:
     """The never-release rollout of ``scenario`` with ``seed`` on ``env`` (a ``recording_env``),
-    with a snapshot every ``stride`` steps."""
+    with a snapshot every ``stride`` steps; ``scenario`` None: the env draws it at reset from
+    ``seed`` (as ``reset(seed=seed)`` does)."""
     if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
         raise ValueError(f"stride must be an integer >= 1 step, got {stride!r}")
     started = time.perf_counter()
     with_raw = env.observation_mode == "raw"
-    _, info = env.reset(seed=seed, options={"scenario": scenario})
+    _, info = env.reset(seed=seed, options=None if scenario is None else {"scenario": scenario})
+    scenario_dict = info["scenario"]
     snapshot.start_recording(env)
     forces, raw, infos, snapshots = [env.observations.forces_window[-1].copy()], [], [info], {}
     if with_raw:
@@ -205,7 +212,7 @@ def record_episode(env: ShadowHandoverEnv, scenario: Scenario, seed: int, index:
         snapshot.stop_recording(env)
     outcome = info.get("outcome")
     return RecordedEpisode(
-        index=index, seed=seed, scenario=scenario.to_dict(), forces=np.array(forces),
+        index=index, seed=seed, scenario=scenario_dict, sampled=scenario is None, forces=np.array(forces),
         raw=np.array(raw) if with_raw else None, time_s=np.array([i["time_s"] for i in infos]),
         pull_in_progress=np.array([i["pull_in_progress"] for i in infos]),
         receiver_can_carry=np.array([i["receiver_can_carry"] for i in infos]),
@@ -237,7 +244,7 @@ def play_release(env: ShadowHandoverEnv, episode: RecordedEpisode, k: int | None
                       episode.steps, float(episode.time_s[-1]), 0)
     if not 0 <= k < episode.steps:
         raise ValueError(f"release step must be in [0, {episode.steps}) for this episode, got {k}")
-    env.reset(seed=episode.seed, options={"scenario": episode.scenario})
+    env.reset(**episode.reset_kwargs())
     saved = episode.snapshot_at_or_before(k)
     step = 0
     if saved is not None:
@@ -337,9 +344,10 @@ def _without_cache(episode: RecordedEpisode) -> RecordedEpisode:
     return copy
 
 
-def record(scenarios: list[Scenario], seeds: list[int], env_kwargs: dict | None = None,
+def record(scenarios: list[Scenario | None], seeds: list[int], env_kwargs: dict | None = None,
            stride: int = DEFAULT_STRIDE, with_labels: bool = True, indices: list[int] | None = None) -> Dataset:
-    """Record (and label, unless ``with_labels`` is False) each scenario with its seed."""
+    """Record (and label, unless ``with_labels`` is False) each scenario with its seed (a
+    scenario None: drawn by the env at reset, ``record_episode``)."""
     if len(scenarios) != len(seeds):
         raise ValueError(f"one seed per scenario: {len(scenarios)} scenarios, {len(seeds)} seeds")
     kwargs = physics_kwargs(env_kwargs or {})

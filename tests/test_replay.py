@@ -197,6 +197,9 @@ def test_the_replay_env_returns_what_the_real_env_returns_for_the_same_policy(da
         replayed.reset(options={"episode": 2})
 
 
+RELEASE_PROBABILITY = np.array([0.0, 0.0, 0.01, 0.02, 0.05, 0.1])  # per env and step: two envs hold to the end
+
+
 def test_the_vector_replay_env_steps_each_env_as_the_single_env(dataset):
     from handover_gym.replay_env import ReplayHandoverEnv, ReplayVectorEnv
 
@@ -206,9 +209,9 @@ def test_the_vector_replay_env_steps_each_env_as_the_single_env(dataset):
     rng = np.random.default_rng(0)
     # per env: its episode's actions so far, replayed on the single env when the episode ends
     episodes, actions, totals = vector.episode.copy(), [[] for _ in range(6)], np.zeros(6)
-    checked = 0
+    checked = ends_held = 0
     for _ in range(400):
-        act = (rng.random(6) < 0.02).astype(np.int64)
+        act = (rng.random(6) < RELEASE_PROBABILITY).astype(np.int64)
         for i in range(6):
             actions[i].append(int(act[i]))
         observations, rewards, terminated, truncated, _ = vector.step(act)
@@ -218,10 +221,11 @@ def test_the_vector_replay_env_steps_each_env_as_the_single_env(dataset):
             assert episode_return(single, lambda k, o: next(replayed), {"options": {"episode": int(episodes[i])}}) \
                 == totals[i]
             checked += 1
+            ends_held += not any(actions[i])
             actions[i], totals[i], episodes[i] = [], 0.0, vector.episode[i]
         for i in range(6):
             k = vector.k[i]
             assert np.array_equal(observations[i], dataset.episodes[vector.episode[i]].observations()[k])
-    assert checked >= 6
+    assert checked >= 6 and ends_held >= 2
     with pytest.raises(ValueError, match="actions"):
         vector.step(np.full(6, 0.5))
