@@ -11,6 +11,8 @@
     handover paper --out DIR                       the main job: the paper experiment and its report
     handover train --algo ppo --seed 0 --out DIR   train a learned agent (train/train.py; classifier too)
     handover compare --out DIR                     agents against every baseline on the held-out suites
+    handover record --suite NAME --out FILE.pkl    never-release recordings with snapshots and exact labels
+    handover replay-check --out DIR                the labels against full plays on sampled pairs
 
 Parsing is argparse's; each subcommand's work lives in its own module.
 """
@@ -42,7 +44,7 @@ def _eval(args: argparse.Namespace) -> dict:
     names = [n.strip() for n in args.policy.split(",") if n.strip()]
     workers = args.workers if args.workers is not None else (None if args.backend == "ray" else 2)
     return evaluate(load_suite(args.suite), names, args.out, workers=workers, seed=args.seed,
-                    backend=args.backend, address=args.address)
+                    backend=args.backend, address=args.address, play="full" if args.full_play else "replay")
 
 
 def _collect(args: argparse.Namespace) -> dict:
@@ -130,8 +132,22 @@ def _compare(args: argparse.Namespace) -> dict:
     suites = tuple(s.strip() for s in args.suites.split(",")) if args.suites else COMPARE_SUITES
     runs = [Path(r) for r in args.runs.split(",")] if args.runs else None
     result = compare(args.out, policies, suites, args.episodes, args.workers, not args.no_sweep, runs,
-                     args.figure_episodes)
+                     args.figure_episodes, play="full" if args.full_play else "replay")
     return {"report": str(Path(args.out) / "comparison.md"), "suites": result["suites"]}
+
+
+def _record(args: argparse.Namespace) -> dict:
+    from eval.recording import record_command
+
+    return record_command(args.out, suite=args.suite, episodes=args.episodes, seed=args.seed, stride=args.stride,
+                          first=args.first, labels=not args.no_labels)
+
+
+def _replay_check(args: argparse.Namespace) -> dict:
+    from eval.replay_check import check_labels
+
+    return check_labels(args.out, tuple(s.strip() for s in args.suites.split(",")), args.episodes,
+                        args.steps_per_episode, args.seed)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -164,7 +180,29 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--address", default=None,
                     help="with --backend ray: a running cluster's address (default: a local Ray instance)")
     ev.add_argument("--seed", type=int, default=0, help="episode i uses seed + i (default 0)")
+    ev.add_argument("--full-play", action="store_true",
+                    help="play every policy's whole episode anew (default: record each episode once, play only "
+                    "each policy's release; the records are the same)")
     ev.set_defaults(run=_eval)
+    rec = sub.add_parser("record", help="record never-release episodes with snapshots and exact release labels")
+    source = rec.add_mutually_exclusive_group(required=True)
+    source.add_argument("--suite", help=f"a suite name ({', '.join(SUITES)}) or a JSON file of scenarios "
+                        "(episode i with seed i, as the harness plays it)")
+    source.add_argument("--episodes", type=int, help="N episodes drawn by the env (training distribution), "
+                        "seeds --seed .. --seed + N - 1")
+    rec.add_argument("--seed", type=int, default=0, help="with --episodes: the first seed (default 0)")
+    rec.add_argument("--first", type=int, default=None, help="with --suite: only its first N episodes")
+    rec.add_argument("--stride", type=int, default=20, help="steps between snapshots (default 20)")
+    rec.add_argument("--no-labels", action="store_true", help="skip the release labels (replay.label)")
+    rec.add_argument("--out", type=Path, required=True, help="the recording file (.pkl)")
+    rec.set_defaults(run=_record)
+    chk = sub.add_parser("replay-check", help="release labels against full plays on sampled (episode, step) pairs")
+    chk.add_argument("--out", type=Path, required=True, help="output directory (pairs.jsonl, replay_check.json)")
+    chk.add_argument("--suites", default="validation,test")
+    chk.add_argument("--episodes", type=int, default=100, help="episodes drawn per suite (default 100)")
+    chk.add_argument("--steps-per-episode", type=int, default=10, help="release steps drawn per episode (default 10)")
+    chk.add_argument("--seed", type=int, default=0)
+    chk.set_defaults(run=_replay_check)
     col = sub.add_parser("collect", help="labelled GMM training data from never-release rollouts")
     col.add_argument("--episodes", type=int, required=True)
     col.add_argument("--out", type=Path, required=True, help="the .npz file")
@@ -211,6 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--runs", default=None, help="comma-separated training run dirs: learning curves, seed IQM")
     cmp.add_argument("--no-sweep", action="store_true", help="skip the threshold sweeps of the trade-off figure")
     cmp.add_argument("--workers", type=int, default=2)
+    cmp.add_argument("--full-play", action="store_true",
+                     help="play every policy's whole episode anew (default: record once, replay the releases)")
     cmp.set_defaults(run=_compare)
     paper = sub.add_parser("paper", help="run the paper experiment and write its report")
     paper.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")

@@ -36,6 +36,7 @@ from scipy.stats import binomtest
 
 from baselines import BASELINES
 from eval.harness import EPISODES_FILE, check_policies, evaluate, summarize
+from eval.replay_harness import ORACLE, policy_label
 from handover_gym.scenarios import Scenario
 from handover_gym.suites import SUITES, load_suite
 from train.agents import AGENTS, shipped_path
@@ -200,7 +201,7 @@ def suite_table(suite: str, summary: dict, tests: dict) -> list[str]:
     for name, entry in summary.items():
         success = entry["handover_rate"]["count"] + entry["held_rate"]["count"]
         p = tests.get(name)
-        cells = [name, f"{100 * success / entry['episodes']:.1f}", _cell(entry["handover_rate"]),
+        cells = [policy_label(name), f"{100 * success / entry['episodes']:.1f}", _cell(entry["handover_rate"]),
                  _cell(entry["false_release_rate"]), _cell(entry["drop_rate"]), _cell(entry["missed_handover_rate"]),
                  f"{_number(entry['latency_median_s'])} / {_number(entry['latency_p95_s'])}",
                  _number(entry["peak_force_median_N"]),
@@ -268,12 +269,12 @@ def _miss_fr(entry: dict) -> tuple[float, float]:
     return 100 * (entry["missed_handover_rate"]["rate"] or 0.0), 100 * entry["false_release_rate"]["rate"]
 
 
-def tradeoff(out: Path, policies: list[str], episodes: int | None, workers: int) -> dict:
+def tradeoff(out: Path, policies: list[str], episodes: int | None, workers: int, play: str = "full") -> dict:
     """The sweep policies on the first ``episodes`` of ``SWEEP_SUITE`` (all: None) and the figure,
     each policy's point from the same episodes of its records; returns the plotted points."""
     scenarios = load_suite(SWEEP_SUITE)[:episodes]
     sweep_names = [f"{base}@{v}" for base, values in SWEEPS.items() if base in BASELINES for v in values]
-    summary = evaluate(scenarios, sweep_names, out / f"sweep-{SWEEP_SUITE}", workers=workers)
+    summary = evaluate(scenarios, sweep_names, out / f"sweep-{SWEEP_SUITE}", workers=workers, play=play)
     curves = {}
     for name in sweep_names:
         base, _, value = name.partition("@")
@@ -319,13 +320,14 @@ def seed_figures(out: Path, labels: dict[str, Path], episodes: int | None, worke
 
 def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[str, ...] = COMPARE_SUITES,
             episodes: int | str | None = None, workers: int = 2, sweep: bool = True,
-            runs: list[Path] | None = None, figure_episodes: int | None = None) -> dict:
+            runs: list[Path] | None = None, figure_episodes: int | None = None, play: str = "replay") -> dict:
     """Write ``comparison.md`` / ``.json`` (and the figures) in ``out``; returns the JSON.
     ``episodes`` caps each suite (an int: every suite; a string: ``parse_episodes``);
     ``figure_episodes`` caps the trade-off's sweeps and the seeds' evaluations on ``test`` (None:
     as many as ``test`` plays).  Every argument is checked first (ValueError naming it): suites
     (``check_suites``), caps, ``runs`` (``check_runs``) and every policy, the seeds' too
-    (``eval.harness.check_policies``)."""
+    (``eval.harness.check_policies``).  ``play``: ``"replay"`` records each episode once and plays
+    only the releases (``eval.replay_harness``; needed for ``oracle``), ``"full"`` every episode anew."""
     out = Path(out)
     if figure_episodes is not None and (isinstance(figure_episodes, bool) or not isinstance(figure_episodes, int)
                                         or figure_episodes < 1):
@@ -341,7 +343,7 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
     if REFERENCE not in policies:
         policies.append(REFERENCE)
     seed_names = [name for run_dir in labels.values() for name in seed_policies(run_dir).values()]
-    check_policies(policies + seed_names, load_suite(SWEEP_SUITE)[0])  # every policy, before any is played
+    check_policies([n for n in policies if n != ORACLE] + seed_names, load_suite(SWEEP_SUITE)[0])  # every policy, before any is played
     result = {"policies": policies, "suites": present, "episodes_cap": episodes,
               "summaries": {}, "mcnemar": {}, "false_release_by_event": {}, "drop_causes": {}}
     lines = ["# Comparison of release policies", "",
@@ -349,7 +351,7 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
              "Rates in % with Wilson 95 % intervals; *success* is a handover or, without a pull, holding; "
              f"McNemar: exact two-sided test on the discordant episodes against {REFERENCE}.", ""]
     for suite in present:
-        summary = evaluate(_suite(suite, episodes), policies, out / suite, workers=workers)
+        summary = evaluate(_suite(suite, episodes), policies, out / suite, workers=workers, play=play)
         records = read_records(out / suite)
         tests = {name: mcnemar_exact(records, name) for name in policies if name != REFERENCE}
         result["summaries"][suite], result["mcnemar"][suite] = summary, tests
@@ -363,7 +365,7 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
         result["targets"] = targets = distance_to_targets(result["summaries"], policies)
         lines += target_table(targets)
     if sweep and SWEEP_SUITE in present:
-        result["tradeoff"] = tradeoff(out, policies, figure_episodes, workers)
+        result["tradeoff"] = tradeoff(out, policies, figure_episodes, workers, play)
         lines += ["## Trade-off", "", f"False release against missed handover on the first "
                   f"{result['tradeoff']['episodes']} {SWEEP_SUITE} episodes: the sweeps as curves, every policy as a point.",
                   "", f"![false release against missed handover on {SWEEP_SUITE}](tradeoff.png)", ""]

@@ -279,6 +279,8 @@ def _number_cell(value: float | None, digits: int) -> str:
 
 def summary_markdown(summary: dict) -> str:
     """``summary`` (``summarize``) as a Markdown table, one row per policy, with a note on the denominators."""
+    from eval.replay_harness import policy_label
+
     rate_keys = [f"{status}_rate" for status in RATE_STATUSES]
     header = (["policy", "episodes"] + [key.removesuffix("_rate").replace("_", " ") for key in rate_keys]
               + ["latency median (s)", "latency p95 (s)", "peak force median (N)"])
@@ -293,7 +295,7 @@ def summary_markdown(summary: dict) -> str:
         "|" + "---|" * len(header),
     ]
     for name, entry in summary.items():
-        cells = ([name, f"{entry['episodes']} ({entry['episodes_with_pull']} with pull)"]
+        cells = ([policy_label(name), f"{entry['episodes']} ({entry['episodes_with_pull']} with pull)"]
                  + [_percent_cell(entry[key]) for key in rate_keys]
                  + [_number_cell(entry["latency_median_s"], 3), _number_cell(entry["latency_p95_s"], 3),
                     _number_cell(entry["peak_force_median_N"], 2)])
@@ -343,6 +345,10 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
     """
     if play not in PLAYS:
         raise ValueError(f"play must be one of {PLAYS}, got {play!r}")
+    from eval.replay_harness import ORACLE
+
+    if ORACLE in policy_names and play != "replay":
+        raise ValueError(f"policy {ORACLE!r} reads the release labels: it needs play='replay' (not --full-play)")
     scenarios, policy_names, out_dir = list(scenarios), list(policy_names), Path(out_dir)
     env_kwargs = {} if env_kwargs is None else env_kwargs
     if not scenarios:
@@ -363,7 +369,7 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
         run = json.loads(json.dumps(_run_description(scenarios, policy_names, seed, env_kwargs)))
     except TypeError as err:
         raise ValueError(f"env_kwargs must be JSON-able (it is recorded in {RUN_FILE}): {err}") from None
-    check_policies(policy_names, scenarios[0], seed, policy_factory, env_kwargs)
+    check_policies([n for n in policy_names if n != ORACLE], scenarios[0], seed, policy_factory, env_kwargs)
 
     out_dir.mkdir(parents=True, exist_ok=True)
     with run_lock(out_dir):

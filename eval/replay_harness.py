@@ -8,6 +8,12 @@ policy that never releases ends with the recorded end.  Every record equals ``ha
 for the same policy, scenario and seed (status, every outcome figure, truncation, steps); only
 ``wall_s`` differs: the policy's scoring and branch, plus its share of the recording (the
 recording's time over the policies scored on it).
+
+``oracle`` (``ORACLE``) is a privileged reference, not a policy: it releases at the first step whose
+exact label (``replay.label``) is a handover, the earliest right release, and holds when there is
+none.  It reads the simulator's outcome of every release, so it is the ceiling of a suite; only
+the replay harness plays it, its rows are marked privileged (``policy_label``), and nothing that
+learns or selects (``train``) may read it.
 """
 
 from __future__ import annotations
@@ -19,6 +25,14 @@ from eval.harness import OUTCOME_FIGURES, TRUNCATED, _default_policy_factory
 from handover_gym import replay
 from handover_gym.observations import DEFAULT_WINDOW
 from handover_gym.scenarios import Scenario
+
+
+ORACLE = "oracle"
+
+
+def policy_label(name: str) -> str:
+    """A policy's name in a table: the oracle's marked privileged."""
+    return f"{name} (privileged)" if name == ORACLE else name
 
 
 def release_step(policy, observations, validate: Callable[[object], bool]) -> int | None:
@@ -53,7 +67,7 @@ class ReplayRunner:
         self.env = replay.recording_env(env_kwargs)
         self.mode = env_kwargs.get("observation", "features")
         self.window = env_kwargs.get("window", DEFAULT_WINDOW)
-        self.policies = {name: factory(name) for name in policy_names}
+        self.policies = {name: factory(name) for name in policy_names if name != ORACLE}
 
     def __call__(self, task: tuple[list[str], int, Scenario, int]) -> list[dict]:
         names, index, scenario, seed = task
@@ -63,7 +77,11 @@ class ReplayRunner:
         records = []
         for name in names:
             started = time.perf_counter()
-            k = release_step(self.policies[name], observations, self.env._validate_action)
+            if name == ORACLE:
+                replay.label(self.env, episode)
+                k = episode.oracle_step()
+            else:
+                k = release_step(self.policies[name], observations, self.env._validate_action)
             branch = replay.play_release(self.env, episode, k)
             records.append(branch_record(branch, name, index, seed, episode.scenario,
                                          share_s + time.perf_counter() - started))

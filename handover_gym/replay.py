@@ -92,6 +92,7 @@ class Labels:
     reward: np.ndarray  # (steps,) float64: the env's reward
     played: np.ndarray  # (steps,) bool: the steps whose release was played (the others inferred)
     wall_s: float  # the label search's wall time
+    cpu_s: float  # and this process's CPU time
 
     @property
     def handover(self) -> np.ndarray:
@@ -119,6 +120,7 @@ class RecordedEpisode:
     truncation_reason: str | None
     snapshots: dict[int, bytes]  # step -> zlib(pickle(Snapshot))
     record_wall_s: float
+    record_cpu_s: float  # this process's CPU time of the recording (the wall time on a loaded machine is more)
     labels: Labels | None = None
     _observation_cache: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -187,7 +189,7 @@ def record_episode(env: ShadowHandoverEnv, scenario: Scenario | None, seed: int,
     ``seed`` (as ``reset(seed=seed)`` does)."""
     if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
         raise ValueError(f"stride must be an integer >= 1 step, got {stride!r}")
-    started = time.perf_counter()
+    started, started_cpu = time.perf_counter(), time.process_time()
     with_raw = env.observation_mode == "raw"
     _, info = env.reset(seed=seed, options=None if scenario is None else {"scenario": scenario})
     scenario_dict = info["scenario"]
@@ -219,7 +221,7 @@ def record_episode(env: ShadowHandoverEnv, scenario: Scenario | None, seed: int,
         active_events=[tuple(i["active_events"]) for i in infos],
         end_status=TRUNCATED if truncated else outcome["status"], end_reward=float(reward), end_outcome=outcome,
         truncation_reason=info.get("truncation_reason"), snapshots=snapshots,
-        record_wall_s=time.perf_counter() - started)
+        record_wall_s=time.perf_counter() - started, record_cpu_s=time.process_time() - started_cpu)
 
 
 @dataclass
@@ -275,7 +277,7 @@ def _truth_changes(episode: RecordedEpisode) -> set[int]:
 def label(env: ShadowHandoverEnv, episode: RecordedEpisode, grid: int = LABEL_GRID) -> Labels:
     """The release labels of every step (module docstring), played on ``env`` (a
     ``recording_env`` of the episode's arguments); stored in ``episode.labels`` and returned."""
-    started = time.perf_counter()
+    started, started_cpu = time.perf_counter(), time.process_time()
     n = episode.steps
     played: dict[int, Branch] = {}
 
@@ -310,7 +312,8 @@ def label(env: ShadowHandoverEnv, episode: RecordedEpisode, grid: int = LABEL_GR
         reward[k] = 0.0 if statuses[k] == TRUNCATED else env._reward(statuses[k], latency[k])
     mask = np.zeros(n, bool)
     mask[known] = True
-    episode.labels = Labels(statuses.astype(str), latency, reward, mask, time.perf_counter() - started)
+    episode.labels = Labels(statuses.astype(str), latency, reward, mask, time.perf_counter() - started,
+                            time.process_time() - started_cpu)
     return episode.labels
 
 

@@ -1,0 +1,46 @@
+"""``handover record``: a dataset of recorded episodes (``handover_gym.replay``) and its costs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from handover_gym import replay
+from handover_gym.suites import load_suite
+
+
+def _positive(key: str, value) -> None:
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+        raise ValueError(f"{key} must be an integer >= 1, got {value!r}")
+
+
+def record_command(out: Path | str, suite: str | None = None, episodes: int | None = None, seed: int = 0,
+                   stride: int = replay.DEFAULT_STRIDE, first: int | None = None, labels: bool = True) -> dict:
+    """Record ``suite`` (episode i with seed i, as the harness's seed 0 plays it; its ``first``
+    episodes only, when given) or ``episodes`` drawn by the env from seeds ``seed``.., into the
+    file ``out``; returns the dataset's size and costs per episode."""
+    if (suite is None) == (episodes is None):
+        raise ValueError("record: give exactly one of suite or episodes")
+    for key, value in (("episodes", episodes), ("first", first), ("stride", stride)):
+        _positive(key, value)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if suite is not None:
+        scenarios = load_suite(suite)[:first]
+        seeds = list(range(len(scenarios)))
+    else:
+        scenarios, seeds = [None] * episodes, list(range(seed, seed + episodes))
+    dataset = replay.record(scenarios, seeds, stride=stride, with_labels=labels)
+    size = dataset.save(out)
+    n = len(dataset.episodes)
+    steps = np.array([e.steps for e in dataset.episodes])
+    figures = {"out": str(out), "episodes": n, "steps_total": int(steps.sum()), "steps_median": float(np.median(steps)),
+               "stride": stride, "bytes": size, "bytes_per_episode": size / n, "bytes_per_step": size / steps.sum(),
+               "record_s_per_episode": float(np.mean([e.record_wall_s for e in dataset.episodes])),
+               "record_cpu_s_per_episode": float(np.mean([e.record_cpu_s for e in dataset.episodes]))}
+    if labels:
+        figures["label_s_per_episode"] = float(np.mean([e.labels.wall_s for e in dataset.episodes]))
+        figures["label_cpu_s_per_episode"] = float(np.mean([e.labels.cpu_s for e in dataset.episodes]))
+        figures["label_plays_per_episode"] = float(np.mean([e.labels.played.sum() for e in dataset.episodes]))
+    return figures
