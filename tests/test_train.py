@@ -244,7 +244,7 @@ def test_classifier_rule_selection_by_replay_equals_playing_each_rule():
     scores = select_rule(policy, 4, thresholds=(0.9, 0.999), confirms=(1, 5, 8))
     for threshold, confirm in rules:
         policy.threshold, policy.confirm = threshold, confirm
-        played = evaluate_on_validation(policy.reset, policy.act, 4)
+        played = evaluate_on_validation(policy.reset, policy.act, 4, play_mode="full")
         assert scores[threshold, confirm]["statuses"] == played["statuses"], (threshold, confirm)
         assert scores[threshold, confirm]["success_rate"] == played["success_rate"]
         assert scores[threshold, confirm]["false_release_rate"] == played["statuses"].get("false_release", 0) / 4

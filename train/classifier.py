@@ -22,7 +22,8 @@ training distribution, with the answer given, it shows how well the observation 
   validation episode's observations up to any release are those of its never-release rollout (the
   env is deterministic per seed).  One such rollout per episode gives the probability at every
   sample, hence each rule's release step; each distinct (episode, release step) is then played once
-  with the release at that step.  This is what ``evaluate_on_validation`` of every rule would
+  with the release at that step.  The rollouts are recorded once (``train.episodes.recorded_validation``,
+  issue 23): a rule's release is a branch from the recording's nearest snapshot, not a play from reset.  This is what ``evaluate_on_validation`` of every rule would
   give (tested), at a fraction of the cost.
 * **Files**: ``classifier.pt`` (a torch state dict, loaded with ``weights_only=True``) and
   ``classifier.json`` (sizes, standardisation, threshold, the validation figures) beside it.
@@ -40,7 +41,9 @@ import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.observations import FEATURES_DIM
-from train.episodes import SELECTION_SEED, play, summarize, validation_scenarios
+from handover_gym import replay
+from handover_gym.replay import RecordedEpisode
+from train.episodes import recorded_validation, summarize
 
 FRAMES = 4  # as the PPO and DQN configs' frame_stack: the same information
 HIDDEN = 64
@@ -236,30 +239,28 @@ class ReleaseAtStep:
         return int(self.step is not None and self.calls > self.step)
 
 
-def score_trace(env: ShadowHandoverEnv, reset, score, scenario, seed: int) -> np.ndarray:
-    """A policy's ``score`` of every sample of the scenario's never-release rollout (``reset`` first)."""
-    trace = []
-
-    def hold(observation: np.ndarray) -> int:
-        trace.append(score(observation))
-        return 0
-
-    play(env, reset, hold, scenario, seed)
-    return np.asarray(trace)
+def score_trace(episode: RecordedEpisode, reset, score) -> np.ndarray:
+    """A policy's ``score`` of every sample of the episode's never-release rollout (``reset``
+    first), on its recorded ``features`` observations (those the env gives, bit for bit)."""
+    reset()
+    observations = episode.observations()
+    return np.asarray([score(observations[k]) for k in range(episode.steps)])
 
 
-def replay_rules(env: ShadowHandoverEnv, scenarios, traces: list[np.ndarray], rules, release_step) -> dict:
-    """``{rule: {"success_rate", "false_release_rate", "statuses"}}``: each episode played with the
-    release at ``release_step(trace, rule)`` (None: never), each distinct (episode, step) once."""
+def replay_rules(env: ShadowHandoverEnv, episodes: list[RecordedEpisode], traces: list[np.ndarray], rules,
+                 release_step) -> dict:
+    """``{rule: {"success_rate", "false_release_rate", "statuses"}}``: each recorded episode with
+    the release at ``release_step(trace, rule)`` (None: never), each distinct (episode, step)'s
+    branch played once from its nearest snapshot (``replay.play_release``, on ``env``, the
+    recording's env)."""
     statuses: dict[tuple[int, int | None], str] = {}
     scores = {}
     for rule in rules:
         played = []
-        for i, scenario in enumerate(scenarios):
+        for i, episode in enumerate(episodes):
             step = release_step(traces[i], rule)
             if (i, step) not in statuses:
-                schedule = ReleaseAtStep(step)
-                statuses[i, step] = play(env, schedule.reset, schedule.act, scenario, SELECTION_SEED + i)
+                statuses[i, step] = replay.play_release(env, episode, step).status
             played.append(statuses[i, step])
         summary = summarize(played)
         scores[rule] = {"success_rate": summary["success_rate"],
@@ -270,15 +271,11 @@ def replay_rules(env: ShadowHandoverEnv, scenarios, traces: list[np.ndarray], ru
 
 def select_rule(policy: ClassifierPolicy, episodes: int, thresholds=THRESHOLDS, confirms=CONFIRMS) -> dict:
     """``{(threshold, confirm): {"success_rate", "false_release_rate", "statuses"}}`` on the first
-    ``episodes`` validation scenarios, by replay (module docstring)."""
-    scenarios = validation_scenarios(episodes=episodes)
-    env = ShadowHandoverEnv()
-    probabilities = [score_trace(env, policy.reset, policy.probability, s, SELECTION_SEED + i)
-                     for i, s in enumerate(scenarios)]
-    scores = replay_rules(env, scenarios, probabilities, [(t, c) for t in thresholds for c in confirms],
-                          lambda trace, rule: first_release(trace, *rule))
-    env.close()
-    return scores
+    ``episodes`` validation scenarios, by replay of their recordings (module docstring)."""
+    env, recorded = recorded_validation(episodes)
+    probabilities = [score_trace(episode, policy.reset, policy.probability) for episode in recorded]
+    return replay_rules(env, recorded, probabilities, [(t, c) for t in thresholds for c in confirms],
+                        lambda trace, rule: first_release(trace, *rule))
 
 
 def best_rule(scores: dict) -> tuple[float, int]:

@@ -11,7 +11,8 @@ RecurrentPPO, kappa on Q(release) - Q(hold) for DQN -- exceeds it.
   rollouts: a threshold between two episodes' peaks changes whether one of them releases at all.
 * **Selection by replay** (``train.classifier.replay_rules``, the classifier's): until it releases
   the policy holds, so its scores up to any release are those of its never-release rollout; each
-  candidate's release step per episode follows, and each distinct (episode, step) is played once.
+  candidate's release step per episode follows, and each distinct (episode, step) is played once,
+  as a branch from the recorded rollout's nearest snapshot (``train.episodes.recorded_validation``).
 * **Choice**: the highest validation success; ties to fewer false releases, then to the higher
   threshold (the more cautious rule).
 * **File**: ``<agent>.decision.json`` beside the agent's zip (``best.zip`` -> ``best.decision.json``);
@@ -29,10 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from handover_gym.env import ShadowHandoverEnv
 from train.agents import SB3_ALGOS, AgentPolicy, decision_path, load_model
 from train.classifier import first_release, replay_rules, score_trace
-from train.episodes import SELECTION_SEED, validation_scenarios
+from train.episodes import recorded_validation
 
 ARGMAX = {"ppo": 0.5, "recurrent-ppo": 0.5, "dqn": 0.0}  # argmax releases when pi > 1/2, or Q-gap > 0
 RULES = {"ppo": "pi(release) > tau", "recurrent-ppo": "pi(release) > tau", "dqn": "Q(release) - Q(hold) > kappa"}
@@ -55,13 +55,10 @@ def choose_threshold(algo: str, agent: Path | str, episodes: int = DEFAULT_EPISO
     torch.set_num_threads(1)  # one policy, one observation at a time (train.agents.make_agent)
     started = time.perf_counter()
     policy = AgentPolicy(load_model(algo, agent), algo)
-    scenarios = validation_scenarios(episodes=episodes)
-    env = ShadowHandoverEnv()
-    traces = [score_trace(env, policy.reset, policy.release_score, s, SELECTION_SEED + i)
-              for i, s in enumerate(scenarios)]
+    env, recorded = recorded_validation(episodes)
+    traces = [score_trace(episode, policy.reset, policy.release_score) for episode in recorded]
     thresholds = candidates(algo, traces)
-    scores = replay_rules(env, scenarios, traces, thresholds, lambda trace, t: first_release(trace, t, 1))
-    env.close()
+    scores = replay_rules(env, recorded, traces, thresholds, lambda trace, t: first_release(trace, t, 1))
     best = max(thresholds, key=lambda t: (scores[t]["success_rate"], -scores[t]["false_release_rate"], t))
     decision = {"algo": algo, "rule": RULES[algo], "threshold": best, "validation_episodes": episodes,
                 "validation": scores[best], "argmax": {"threshold": ARGMAX[algo], **scores[ARGMAX[algo]]},

@@ -10,6 +10,12 @@ An episode counts as a **success** when it ends well: ``handover`` (released dur
 ``held`` (no pull, never released).  Episode ``i`` of the slice is played with seed
 ``SELECTION_SEED + i``, as the harness does, so every evaluation of a run faces the same episodes.
 
+**Recorded once** (issue 23): until a policy releases, its episode is the never-release rollout,
+so ``recorded_validation`` records the slice once per process (``handover_gym.replay``: the
+observations and snapshots) and ``replay_play`` scores a policy on the recorded observations and
+plays only its release, from the nearest snapshot: the status ``play`` gives, at the cost of the
+policy's scoring and one branch.
+
 Its own module, below both users: ``train.selection`` (which plays agents, ``train.agents``) and
 ``train.classifier`` (whose policy ``train.agents`` loads) each play these episodes, so neither may
 take them from the other without an import circle.
@@ -17,13 +23,16 @@ take them from the other without an import circle.
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 from collections.abc import Sequence
 from typing import Callable
 
 import numpy as np
 
+from handover_gym import replay
 from handover_gym.env import ShadowHandoverEnv
+from handover_gym.observations import DEFAULT_WINDOW
 from handover_gym.scenarios import Scenario
 from handover_gym.suites import load_suite
 
@@ -56,6 +65,36 @@ def play(env: ShadowHandoverEnv, reset: Callable[[], None], act: Callable[[np.nd
             return info["outcome"]["status"]
         if truncated:
             return "truncated"
+
+
+_RECORDED: dict = {}  # (episodes, physics kwargs) -> (recording env, recorded episodes), this process's
+
+
+def recorded_validation(episodes: int | None = None, env_kwargs: dict | None = None
+                        ) -> tuple[ShadowHandoverEnv, list[replay.RecordedEpisode]]:
+    """The first ``episodes`` validation episodes (episode ``i`` with seed ``SELECTION_SEED + i``)
+    recorded once in this process, and the env that plays their releases (``replay.recording_env``)."""
+    kwargs = replay.physics_kwargs(env_kwargs or {})
+    key = (episodes, json.dumps(kwargs, sort_keys=True, default=str))
+    if key not in _RECORDED:
+        env = replay.recording_env(kwargs)
+        _RECORDED[key] = (env, [replay.record_episode(env, scenario, SELECTION_SEED + i, i)
+                                for i, scenario in enumerate(validation_scenarios(episodes=episodes))])
+    return _RECORDED[key]
+
+
+def replay_play(env: ShadowHandoverEnv, episode: replay.RecordedEpisode, reset: Callable[[], None],
+                act: Callable[[np.ndarray], int], env_kwargs: dict | None = None) -> str:
+    """``play``'s status of the recorded ``episode``: ``reset``, ``act`` on each recorded
+    observation (of ``env_kwargs``' observation mode and window) until it releases, that release's
+    branch (or the recorded end)."""
+    kwargs = env_kwargs or {}
+    observations = episode.observations(kwargs.get("observation", "features"), kwargs.get("window", DEFAULT_WINDOW))
+    reset()
+    for k in range(episode.steps):
+        if env._validate_action(act(observations[k])):
+            return replay.play_release(env, episode, k).status
+    return episode.end_status
 
 
 def summarize(statuses: Sequence[str]) -> dict:

@@ -3,7 +3,8 @@
 The episodes (the one door to the ``validation`` suite, the seeds, what counts as a success) are
 ``train.episodes``'s.
 
-``evaluate_on_validation`` plays them one after another in this process; ``ValidationPool`` plays
+``evaluate_on_validation`` plays them one after another in this process, by replay of the slice
+recorded once (``train.episodes.recorded_validation``; ``play="full"``: every episode anew); ``ValidationPool`` plays
 them on worker processes that live as long as the training run (each with its env, so the grasp
 banks stay warm), the model handed over as its saved zip at every evaluation.  An episode's status
 depends only on the model, the scenario and the seed, so both give the same statuses episode by
@@ -24,16 +25,26 @@ import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.vector import START_METHOD
-from train.episodes import SELECTION_SEED, SELECTION_SUITE, play, summarize, validation_scenarios
+from train.episodes import (SELECTION_SEED, SELECTION_SUITE, play, recorded_validation, replay_play, summarize,
+                            validation_scenarios)
+
+PLAYS = ("replay", "full")
 
 EPISODES_PER_TASK = 4  # a pool task: a few episodes, so that long and short episodes balance out
 
 
 def validation_statuses(reset: Callable[[], None], act: Callable[[np.ndarray], int], episodes: int,
-                        env_kwargs: dict | None = None, suite: str = SELECTION_SUITE) -> list[str]:
+                        env_kwargs: dict | None = None, suite: str = SELECTION_SUITE, play_mode: str = "replay"
+                        ) -> list[str]:
     """The status of each of the first ``episodes`` validation episodes, played in this process by a
-    policy given as its ``reset`` and ``act``."""
+    policy given as its ``reset`` and ``act``: by replay (the same statuses) or, ``play_mode``
+    ``"full"``, every episode anew."""
+    if play_mode not in PLAYS:
+        raise ValueError(f"play_mode must be one of {PLAYS}, got {play_mode!r}")
     scenarios = validation_scenarios(suite, episodes)
+    if play_mode == "replay":
+        env, recorded = recorded_validation(episodes, env_kwargs)
+        return [replay_play(env, episode, reset, act, env_kwargs) for episode in recorded]
     env = ShadowHandoverEnv(**(env_kwargs or {}))
     statuses = [play(env, reset, act, s, SELECTION_SEED + i) for i, s in enumerate(scenarios)]
     env.close()
@@ -41,9 +52,10 @@ def validation_statuses(reset: Callable[[], None], act: Callable[[np.ndarray], i
 
 
 def evaluate_on_validation(reset: Callable[[], None], act: Callable[[np.ndarray], int], episodes: int,
-                           env_kwargs: dict | None = None, suite: str = SELECTION_SUITE) -> dict:
+                           env_kwargs: dict | None = None, suite: str = SELECTION_SUITE,
+                           play_mode: str = "replay") -> dict:
     """``summarize`` of a policy's ``validation_statuses``."""
-    return summarize(validation_statuses(reset, act, episodes, env_kwargs, suite))
+    return summarize(validation_statuses(reset, act, episodes, env_kwargs, suite, play_mode))
 
 
 _POOL_WORKER: dict = {}  # in a pool worker: its env, and the policy of the model it last loaded
