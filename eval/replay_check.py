@@ -75,3 +75,32 @@ def check_labels(out: Path | str, suites=("validation", "test"), episodes: int =
               "finished": time.strftime("%Y-%m-%d %H:%M:%S")}
     (out / "replay_check.json").write_text(json.dumps(totals, indent=2) + "\n")
     return totals
+
+
+def classifier_label_agreement(dataset: replay.Dataset) -> dict:
+    """How the supervised classifier's label (``train.classifier.release_is_right``: the next
+    step's ``info["receiver_can_carry"]`` is the label of acting on an observation) compares with
+    the exact label (a release there hands over), over every step of a labelled recording."""
+    counts = {"steps": 0, "differ": 0, "flag_true_exact_not_handover": 0, "flag_false_exact_handover": 0}
+    for episode in dataset.episodes:
+        flag, exact = episode.receiver_can_carry[1:], episode.labels.handover
+        counts["steps"] += len(exact)
+        counts["flag_true_exact_not_handover"] += int(np.sum(flag & ~exact))
+        counts["flag_false_exact_handover"] += int(np.sum(~flag & exact))
+    counts["differ"] = counts["flag_true_exact_not_handover"] + counts["flag_false_exact_handover"]
+    return counts
+
+
+def oracle_figures(dataset: replay.Dataset) -> dict:
+    """The oracle's success (a handover where one is possible; holding where there is no pull and
+    no release hands over) and its median latency (s) over a labelled recording."""
+    latencies, successes = [], 0
+    for episode in dataset.episodes:
+        k = episode.oracle_step()
+        if k is not None:
+            latencies.append(float(episode.labels.latency_s[k]))
+            successes += 1
+        else:
+            successes += episode.end_status == "held"
+    return {"episodes": len(dataset.episodes), "success_rate": successes / len(dataset.episodes),
+            "handovers": len(latencies), "latency_median_s": float(np.median(latencies)) if latencies else None}
