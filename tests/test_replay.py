@@ -229,3 +229,31 @@ def test_the_vector_replay_env_steps_each_env_as_the_single_env(dataset):
     assert checked >= 6 and ends_held >= 2
     with pytest.raises(ValueError, match="actions"):
         vector.step(np.full(6, 0.5))
+
+
+def test_the_sb3_replay_vec_env_ends_episodes_as_sb3_expects(dataset):
+    from train.replay_vec_env import ReplaySB3VecEnv
+
+    env = ReplaySB3VecEnv(dataset, num_envs=4, seed=1)
+    env.seed(5)
+    observations = env.reset()
+    assert observations.shape == (4, 31)
+    ended = 0
+    for _ in range(300):
+        observations, rewards, dones, infos = env.step(np.array([0, 0, 1, 0]))
+        for i in np.flatnonzero(dones):
+            assert infos[i]["TimeLimit.truncated"] is False and infos[i]["terminal_observation"].shape == (31,)
+            ended += 1
+        assert all(infos[i] == {} for i in np.flatnonzero(~dones))
+    assert ended >= 300 + 2  # env 2 releases at every step; envs 0, 1, 3 reach their recorded end
+
+
+def test_record_refuses_bad_arguments_naming_them():
+    from eval.recording import record_command
+
+    with pytest.raises(ValueError, match="exactly one of suite or episodes"):
+        record_command("x.pkl", suite="paper", episodes=3)
+    with pytest.raises(ValueError, match="episodes must be an integer >= 1"):
+        record_command("x.pkl", episodes=0)
+    with pytest.raises(ValueError, match="stride must be an integer >= 1"):
+        record_command("x.pkl", suite="paper", stride=0)
