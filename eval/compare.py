@@ -35,8 +35,7 @@ import numpy as np
 from scipy.stats import binomtest
 
 from baselines import BASELINES
-from eval.harness import EPISODES_FILE, check_policies, evaluate, summarize
-from eval.replay_harness import ORACLE, policy_label
+from eval.harness import ORACLE, EPISODES_FILE, check_policies, evaluate, policy_label, summarize
 from handover_gym.scenarios import Scenario
 from handover_gym.suites import SUITES, load_suite
 from train.agents import AGENTS, shipped_path
@@ -327,7 +326,7 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
     as many as ``test`` plays).  Every argument is checked first (ValueError naming it): suites
     (``check_suites``), caps, ``runs`` (``check_runs``) and every policy, the seeds' too
     (``eval.harness.check_policies``).  ``play``: ``"replay"`` records each episode once and plays
-    only the releases (``eval.replay_harness``; needed for ``oracle``), ``"full"`` every episode anew."""
+    only the releases (``eval.harness.ReplayRunner``; needed for ``oracle``), ``"full"`` every episode anew."""
     out = Path(out)
     if figure_episodes is not None and (isinstance(figure_episodes, bool) or not isinstance(figure_episodes, int)
                                         or figure_episodes < 1):

@@ -42,7 +42,9 @@ from scipy.stats import binomtest
 from tqdm import tqdm
 
 from eval.backends import BACKENDS, check_ray_address, run_local, run_ray
+from handover_gym import replay
 from handover_gym.env import ShadowHandoverEnv
+from handover_gym.observations import DEFAULT_WINDOW
 from handover_gym.outcome import STATUSES, Outcome
 from handover_gym.run_files import run_lock, write_atomically
 from handover_gym.scenarios import Scenario
@@ -119,6 +121,85 @@ class _EpisodeRunner:
     def __call__(self, task: tuple[str, int, Scenario, int]) -> dict:
         name, index, scenario, seed = task
         return run_episode(self.env, self.policies[name], scenario, seed, index)
+
+
+# -- the harness by replay (issue 23) ---------------------------------------------------------
+# The harness by replay (issue 23): each episode recorded once, every policy scored on it.
+#
+# Until a policy releases, its episode is the never-release rollout (``handover_gym.replay``).  So
+# for one episode of a suite: record it once (observations, snapshots), let every policy act on the
+# recorded observation sequence (a stateful policy runs over it as over the env's: ``reset`` then one
+# ``act`` per observation), and play only each policy's release, from the nearest snapshot.  A
+# policy that never releases ends with the recorded end.  Every record equals ``run_episode``'s
+# for the same policy, scenario and seed (status, every outcome figure, truncation, steps); only
+# ``wall_s`` differs: the policy's scoring and branch, plus its share of the recording (the
+# recording's time over the policies scored on it).
+#
+# ``oracle`` (``ORACLE``) is a privileged reference, not a policy: it releases at the first step whose
+# exact label (``replay.label``) is a handover, the earliest right release, and holds when there is
+# none.  It reads the simulator's outcome of every release, so it is the ceiling of a suite; only
+# the replay harness plays it, its rows are marked privileged (``policy_label``), and nothing that
+# learns or selects (``train``) may read it.
+
+ORACLE = "oracle"
+
+
+def policy_label(name: str) -> str:
+    """A policy's name in a table: the oracle's marked privileged."""
+    return f"{name} (privileged)" if name == ORACLE else name
+
+
+def release_step(policy, observations, validate: Callable[[object], bool]) -> int | None:
+    """The first step at which ``policy`` (reset here) releases on ``observations`` (None: never);
+    each action is checked by ``validate`` (the env's own check: a bad action raises as in play)."""
+    policy.reset()
+    for k in range(len(observations) - 1):  # the last observation is the episode's end: no action
+        if validate(policy.act(observations[k])):
+            return k
+    return None
+
+
+def branch_record(branch: replay.Branch, name: str, index: int | None, seed: int, scenario: dict,
+                  wall_s: float) -> dict:
+    """``run_episode``'s record of a policy whose episode ended as ``branch``."""
+    if branch.status == TRUNCATED:
+        figures = dict.fromkeys(OUTCOME_FIGURES)
+        figures["time_s"] = branch.time_s
+    else:
+        figures = {key: branch.outcome[key] for key in OUTCOME_FIGURES}
+    return {"index": index, "policy": name, "seed": seed, "scenario": scenario,
+            "has_pull": Scenario.from_dict(scenario).pull is not None, "status": branch.status, **figures,
+            "truncation_reason": branch.truncation_reason, "steps": branch.steps, "wall_s": wall_s}
+
+
+class ReplayRunner:
+    """One recording env and one policy per name, built once; a task ``(names, index, scenario,
+    seed)`` records the episode and returns one record per name (``run_episode``'s)."""
+
+    def __init__(self, env_kwargs: dict, policy_factory: Callable | None, policy_names: list[str]):
+        factory = policy_factory or _default_policy_factory
+        self.env = replay.recording_env(env_kwargs)
+        self.mode = env_kwargs.get("observation", "features")
+        self.window = env_kwargs.get("window", DEFAULT_WINDOW)
+        self.policies = {name: factory(name) for name in policy_names if name != ORACLE}
+
+    def __call__(self, task: tuple[list[str], int, Scenario, int]) -> list[dict]:
+        names, index, scenario, seed = task
+        episode = replay.record_episode(self.env, scenario, seed, index)
+        observations = episode.observations(self.mode, self.window)
+        share_s = episode.record_wall_s / len(names)
+        records = []
+        for name in names:
+            started = time.perf_counter()
+            if name == ORACLE:
+                replay.label(self.env, episode)
+                k = episode.oracle_step()
+            else:
+                k = release_step(self.policies[name], observations, self.env.is_release)
+            branch = replay.play_release(self.env, episode, k)
+            records.append(branch_record(branch, name, index, seed, episode.scenario,
+                                         share_s + time.perf_counter() - started))
+        return records
 
 
 def check_policies(policy_names: list[str], scenario: Scenario, seed: int = 0,
@@ -279,8 +360,6 @@ def _number_cell(value: float | None, digits: int) -> str:
 
 def summary_markdown(summary: dict) -> str:
     """``summary`` (``summarize``) as a Markdown table, one row per policy, with a note on the denominators."""
-    from eval.replay_harness import policy_label
-
     rate_keys = [f"{status}_rate" for status in RATE_STATUSES]
     header = (["policy", "episodes"] + [key.removesuffix("_rate").replace("_", " ") for key in rate_keys]
               + ["latency median (s)", "latency p95 (s)", "peak force median (N)"])
@@ -303,7 +382,7 @@ def summary_markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-PLAYS = ("full", "replay")  # how ``evaluate`` plays: every episode anew, or recorded once (``eval.replay_harness``)
+PLAYS = ("full", "replay")  # how ``evaluate`` plays: every episode anew, or recorded once (``ReplayRunner``)
 
 
 def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path | str, workers: int | None = 1,
@@ -340,13 +419,11 @@ def evaluate(scenarios: list[Scenario], policy_names: list[str], out_dir: Path |
     * ``summary.json`` (``summarize``) and ``summary.md`` (``summary_markdown``) are written when all
       episodes are done; the summary is returned.  ``progress``: a tqdm bar counting episodes.
     * ``play`` ``"replay"``: each episode is recorded once and every policy scored on it, only its
-      release played (``eval.replay_harness``); the records are the full play's (``"full"``) but
+      release played (``ReplayRunner``); the records are the full play's (``"full"``) but
       for ``wall_s``.  A task is then an episode (all its policies), not a (policy, episode).
     """
     if play not in PLAYS:
         raise ValueError(f"play must be one of {PLAYS}, got {play!r}")
-    from eval.replay_harness import ORACLE
-
     if ORACLE in policy_names and play != "replay":
         raise ValueError(f"policy {ORACLE!r} reads the release labels: it needs play='replay' (not --full-play)")
     scenarios, policy_names, out_dir = list(scenarios), list(policy_names), Path(out_dir)
@@ -413,8 +490,6 @@ def _evaluate_locked(scenarios, policy_names, out_dir, workers, seed, policy_fac
         runner_args = (env_kwargs, policy_factory, policy_names)
         runner = _EpisodeRunner
         if play == "replay":  # one task per episode, returning the records of its policies
-            from eval.replay_harness import ReplayRunner
-
             by_episode: dict[int, list[str]] = {}
             for name, index, _, _ in tasks:
                 by_episode.setdefault(index, []).append(name)

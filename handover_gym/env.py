@@ -21,6 +21,7 @@ from handover_gym.outcome import FORCE_LIMIT_N, OutcomeTracker
 from handover_gym.person import Person, PersonV2
 from handover_gym.scenarios import (NOISE_SCALE_RANGE, PATIENCE_S, SAMPLER_V2, SamplerRanges, Scenario, check_number,
                                     sample)
+from handover_gym import snapshot as episode_snapshot
 from handover_gym.sensing import FORCE_SOURCES, BioTacForceSource, make_force_source
 from handover_gym.session import CONTROLLERS, GraspSession
 from handover_gym.world import PhysicsInstability
@@ -312,6 +313,35 @@ class ShadowHandoverEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self.observations.observation(), reward, terminated, False, info
+
+    # -- snapshots (issue 23, ``snapshot``) ---------------------------------------------------
+    def start_recording(self, on: bool = True) -> None:
+        """After ``reset``: keep at every step what ``snapshot`` needs (the physics runs the same
+        substeps, split in two calls); ``on=False`` stops."""
+        if self._session is None:
+            raise ResetNeeded("call reset() before start_recording()")
+        self._session.world.keep_last_substep_state = on
+
+    def snapshot(self, step: int) -> episode_snapshot.Snapshot:
+        """The whole state of the running episode after ``step`` steps (``handover_gym.snapshot``)."""
+        if self._session is None or self._finished:
+            raise ValueError("snapshot: needs a running episode (reset, not ended)")
+        return episode_snapshot.take(self._session, self.observations, self._tracker, self.np_random, step)
+
+    def restore_snapshot(self, saved: episode_snapshot.Snapshot) -> None:
+        """Continue the episode from ``saved``; call after a reset with its seed and scenario."""
+        if self._session is None:
+            raise ResetNeeded("call reset() with the episode's seed and scenario before restore_snapshot()")
+        episode_snapshot.restore(self._session, self.observations, self._tracker, self.np_random, saved)
+        self._finished = False
+
+    def reward_of(self, status: str, latency_s: float | None) -> float:
+        """The reward an episode ending with ``status`` (and, for a handover, ``latency_s``) earns."""
+        return self._reward(status, latency_s)
+
+    def is_release(self, action) -> bool:
+        """Whether ``action`` releases; a bad action raises ValueError as ``step`` does."""
+        return self._validate_action(action)
 
     def prefill_grasp_bank(self) -> int:
         """Close the bank's grasps of every object the sampler can draw (or of ``object``), so

@@ -193,7 +193,7 @@ def record_episode(env: ShadowHandoverEnv, scenario: Scenario | None, seed: int,
     with_raw = env.observation_mode == "raw"
     _, info = env.reset(seed=seed, options=None if scenario is None else {"scenario": scenario})
     scenario_dict = info["scenario"]
-    snapshot.start_recording(env)
+    env.start_recording()
     forces, raw, infos, snapshots = [env.observations.forces_window[-1].copy()], [], [info], {}
     if with_raw:
         raw.append(_raw_row(env))
@@ -209,9 +209,9 @@ def record_episode(env: ShadowHandoverEnv, scenario: Scenario | None, seed: int,
             if terminated or truncated:
                 break
             if step % stride == 0:
-                snapshots[step] = zlib.compress(pickle.dumps(snapshot.take(env, step), protocol=5))
+                snapshots[step] = zlib.compress(pickle.dumps(env.snapshot(step), protocol=5))
     finally:
-        snapshot.stop_recording(env)
+        env.start_recording(False)
     outcome = info.get("outcome")
     return RecordedEpisode(
         index=index, seed=seed, scenario=scenario_dict, sampled=scenario is None, forces=np.array(forces),
@@ -250,7 +250,7 @@ def play_release(env: ShadowHandoverEnv, episode: RecordedEpisode, k: int | None
     saved = episode.snapshot_at_or_before(k)
     step = 0
     if saved is not None:
-        snapshot.restore(env, saved)
+        env.restore_snapshot(saved)
         step = saved.step
     start = step
     while True:
@@ -309,7 +309,7 @@ def label(env: ShadowHandoverEnv, episode: RecordedEpisode, grid: int = LABEL_GR
     for k in range(n):
         if statuses[k] == "handover":
             latency[k] = float(episode.time_s[k]) - pull.start  # the tracker's release time - onset
-        reward[k] = 0.0 if statuses[k] == TRUNCATED else env._reward(statuses[k], latency[k])
+        reward[k] = 0.0 if statuses[k] == TRUNCATED else env.reward_of(statuses[k], latency[k])
     mask = np.zeros(n, bool)
     mask[known] = True
     episode.labels = Labels(statuses.astype(str), latency, reward, mask, time.perf_counter() - started,

@@ -23,13 +23,11 @@ What a snapshot holds, and why each part:
 - **The generator.**  The env's ``np_random`` (the BioTac draws its noise from it every sample):
   its bit generator's state.
 
-A snapshot at step 0 is not needed: ``reset`` with the episode's seed and scenario is one.  To
-restore a snapshot, reset the env with the episode's seed and scenario (which builds the
-episode's objects: its person, force source, tracker), then ``restore``.  Snapshots are plain
-data (numpy arrays, dicts, dataclasses) and pickle.
-
-This module reads the env's private members (its session, tracker, observation builder): it is
-the env's snapshot, kept beside it so that ``env`` stays the orchestration only.
+A snapshot at step 0 is not needed: ``reset`` with the episode's seed and scenario is one.  The
+env's methods use this module: ``start_recording`` (after ``reset``), ``snapshot(step)``, and
+``restore_snapshot`` after a reset with the episode's seed and scenario (which builds the episode's
+objects: its person, force source, tracker).  Snapshots are plain data (numpy arrays, dicts,
+dataclasses) and pickle.
 """
 
 from __future__ import annotations
@@ -63,41 +61,29 @@ class Snapshot:
         return len(pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL))
 
 
-def _parts(env) -> dict[str, object]:
-    """The env's Python objects that hold episode state, by ``_SKIP``'s names (the BioTac array
-    only with the BioTac force source)."""
-    session = env._session
+def _parts(session, observations, tracker) -> dict[str, object]:
+    """The Python objects that hold episode state, by ``_SKIP``'s names (the BioTac array only
+    with the BioTac force source)."""
     parts = {"session": session, "effort": session.effort, "person": session.person,
-             "force_source": session.force_source, "observations": env.observations, "tracker": env._tracker}
+             "force_source": session.force_source, "observations": observations, "tracker": tracker}
     sensors = getattr(session.force_source, "sensors", None)
     if sensors is not None:
         parts["sensors"] = sensors
     return parts
 
 
-def start_recording(env) -> None:
-    """Make the env's world keep what a snapshot needs at every step (``World.keep_last_substep_state``;
-    the physics runs the same substeps, split in two calls).  Call after ``reset``."""
-    env._session.world.keep_last_substep_state = True
-
-
-def stop_recording(env) -> None:
-    env._session.world.keep_last_substep_state = False
-
-
-def take(env, step: int) -> Snapshot:
-    """The snapshot of ``env`` (unwrapped ``ShadowHandoverEnv``) now, after ``step`` env steps of
-    an episode that is not finished, stepped with ``start_recording`` on."""
-    world = env._session.world
-    if env._finished:
-        raise ValueError("take: the episode has ended; snapshots are of running episodes")
+def take(session, observations, tracker, rng: np.random.Generator, step: int) -> Snapshot:
+    """The snapshot of a running episode (its session, observation builder, outcome tracker and
+    generator) after ``step`` env steps, stepped with ``session.world.keep_last_substep_state`` on
+    (``ShadowHandoverEnv.snapshot`` calls this)."""
+    world = session.world
     if step < 1 or world.last_substep_state is None or not world.keep_last_substep_state:
-        raise ValueError("take: needs step >= 1 of an episode stepped with start_recording(env) on "
+        raise ValueError("snapshot: needs step >= 1 of an episode stepped with start_recording() on "
                          "(step 0 is reset itself)")
-    objects = {name: _attributes(part, _SKIP[name]) for name, part in _parts(env).items()}
+    objects = {name: _attributes(part, _SKIP[name]) for name, part in _parts(session, observations, tracker).items()}
     return Snapshot(step, world.last_substep_state.copy(),
                     {name: getattr(world.model, name).copy() for name in MODEL_FIELDS},
-                    copy.deepcopy(objects), copy.deepcopy(env.np_random.bit_generator.state))
+                    copy.deepcopy(objects), copy.deepcopy(rng.bit_generator.state))
 
 
 def _attributes(part, skip: tuple[str, ...]) -> dict:
@@ -122,15 +108,14 @@ def _restore_attributes(part, saved: dict) -> None:
             state[key] = value
 
 
-def restore(env, snapshot: Snapshot) -> None:
-    """Put ``env`` in the state of ``snapshot``.  The env must have been reset with the episode's
-    seed and scenario since (it builds the episode's objects); it may be another env built with
-    the same arguments."""
-    parts = _parts(env)
+def restore(session, observations, tracker, rng: np.random.Generator, snapshot: Snapshot) -> None:
+    """Put the episode's objects in the state of ``snapshot`` (``ShadowHandoverEnv.restore_snapshot``
+    calls this, after a reset with the episode's seed and scenario has built them)."""
+    parts = _parts(session, observations, tracker)
     if set(parts) != set(snapshot.objects):
         raise ValueError(f"restore: the env's parts {sorted(parts)} are not the snapshot's "
                          f"{sorted(snapshot.objects)} (another force source?)")
-    world = env._session.world
+    world = session.world
     for name, value in snapshot.model.items():
         getattr(world.model, name)[...] = value
     world.replay_last_substep(snapshot.physics_before_last_substep)
@@ -138,5 +123,4 @@ def restore(env, snapshot: Snapshot) -> None:
     objects = copy.deepcopy(snapshot.objects)
     for name, part in parts.items():
         _restore_attributes(part, objects[name])
-    env.np_random.bit_generator.state = copy.deepcopy(snapshot.rng_state)
-    env._finished = False
+    rng.bit_generator.state = copy.deepcopy(snapshot.rng_state)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from handover_gym import replay, snapshot
+from handover_gym import replay
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.objects import SHAPES, ObjectSpec
 from handover_gym.scenarios import NON_PULL_EVENTS, PerturbationEvent, Scenario
@@ -56,17 +56,17 @@ def test_a_branch_from_a_snapshot_equals_the_full_play(version):
         scenario, seed = short_scenario(k + 10 * version), 100 + k
         release_steps = (35, 75 + k, 115)
         recorder.reset(seed=seed, options={"scenario": scenario})
-        snapshot.start_recording(recorder)
+        recorder.start_recording()
         snapshots = {}
         for step in range(1, max(release_steps) + 1):
             recorder.step(0)
             if step % 20 == 0:
-                snapshots[step] = snapshot.take(recorder, step)
+                snapshots[step] = recorder.snapshot(step)
         for release in release_steps:
             expected = full_play(reference, scenario, seed, release)
             start = max(s for s in snapshots if s <= release)
             brancher.reset(seed=seed, options={"scenario": scenario})
-            snapshot.restore(brancher, snapshots[start])
+            brancher.restore_snapshot(snapshots[start])
             branch, step = [], start
             while True:
                 branch.append(brancher.step(1 if step == release else 0))
@@ -83,7 +83,7 @@ def test_a_snapshot_is_refused_at_reset_or_without_recording():
     env.reset(seed=0, options={"scenario": short_scenario(0)})
     env.step(0)
     with pytest.raises(ValueError, match="start_recording"):
-        snapshot.take(env, 1)
+        env.snapshot(1)
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from eval.harness import evaluate
-from eval.replay_harness import ORACLE
+from eval.harness import ORACLE
 from handover_gym.suites import load_suite
 
 # stateless rules, the stateful GMM-Bayes, the classifier's frames, a learned agent, and never

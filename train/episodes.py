@@ -92,7 +92,7 @@ def replay_play(env: ShadowHandoverEnv, episode: replay.RecordedEpisode, reset: 
     observations = episode.observations(kwargs.get("observation", "features"), kwargs.get("window", DEFAULT_WINDOW))
     reset()
     for k in range(episode.steps):
-        if env._validate_action(act(observations[k])):
+        if env.is_release(act(observations[k])):
             return replay.play_release(env, episode, k).status
     return episode.end_status
 
