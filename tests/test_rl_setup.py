@@ -178,7 +178,7 @@ def test_decision_threshold_chosen_by_replay_is_what_playing_it_gives(runs):
     assert [agent.release_score(o) for o in observations] == pytest.approx(list(q[:, 1] - q[:, 0]), rel=1e-5)
     for threshold, replayed in decision["candidates"].items():
         agent.threshold = float(threshold)
-        played = validation_statuses(agent.reset, agent.act, 2)
+        played = validation_statuses(agent.reset, agent.act, 2, play_mode="full")
         assert {s: played.count(s) for s in set(played)} == replayed["statuses"], threshold
     agent.threshold = -np.inf  # releases at its first sample
     agent.reset()
