@@ -8,7 +8,8 @@ docstring):
 - ``gmm``: one GMM–Bayes decision (``run_gmm_bench``, below);
 - ``vector_envs``: the vector envs against envs stepped in one process (``eval.bench_scale``);
 - ``harness``: the evaluation harness's backends (``eval.bench_scale``);
-- ``training``: PPO's training rate against its own vector env's (``eval.bench_train``).
+- ``training``: PPO's training rate against its own vector env's (``eval.bench_train``);
+- ``replay``: the replay env over recorded validation episodes, and the recording's cost (``run_replay_bench``).
 
 ``write_bench`` writes ``bench.json`` after every section: ``version`` (the world's: every env and
 session of every section is built on it), ``quick``, ``wall_s`` and, per section, ``status``
@@ -213,6 +214,31 @@ def run_env_bench(seed: int = 0, version: int = LATEST_VERSION, quick: bool = Fa
     }
 
 
+REPLAY_EPISODES, QUICK_REPLAY_EPISODES = 10, 2  # validation episodes recorded for the replay section
+REPLAY_SECONDS, QUICK_REPLAY_SECONDS = 2.0, 0.2  # per rate
+
+
+def run_replay_bench(version: int = LATEST_VERSION, quick: bool = False) -> dict:
+    """Record the first validation episodes once (with exact labels, ``handover_gym.replay``) and
+    time the replay env over them (``eval.replay_bench``: ``replay_env_steps_per_s`` is the
+    vectorised ``ReplayVectorEnv``'s rate in this process, beside its SB3 ``VecEnv`` and one
+    ``ReplayHandoverEnv``); the recording's cost per episode too.  The real env's rate is the
+    ``env`` section's ``env_steps_per_s``."""
+    from eval.replay_bench import replay_env_rates
+    from handover_gym import replay
+    from handover_gym.suites import load_suite
+
+    episodes = QUICK_REPLAY_EPISODES if quick else REPLAY_EPISODES
+    scenarios = load_suite("validation")[:episodes]
+    started = time.perf_counter()
+    dataset = replay.record(scenarios, list(range(len(scenarios))), {"version": version})
+    record_s = time.perf_counter() - started
+    figures = replay_env_rates(dataset, seconds=QUICK_REPLAY_SECONDS if quick else REPLAY_SECONDS)
+    figures.update(recorded_steps=int(sum(e.steps for e in dataset.episodes)),
+                   record_and_label_s_per_episode=record_s / len(dataset.episodes))
+    return figures
+
+
 # ---- the run: every section, bench.json after each --------------------------------------------
 
 SECTIONS: dict[str, Callable[..., dict]] = {
@@ -222,6 +248,7 @@ SECTIONS: dict[str, Callable[..., dict]] = {
     "vector_envs": run_vector_bench,
     "harness": run_harness_bench,
     "training": run_train_bench,
+    "replay": run_replay_bench,
 }
 BENCH_FILE = "bench.json"
 

@@ -61,3 +61,4 @@ def test_bench_quick_runs_every_section_on_v2(tmp_path):
     assert figures["vector_envs"]["batched2_over_inprocess"] > 0
     assert figures["harness"]["harness_local_episodes_per_s"] > 0
     assert figures["training"]["ppo_train_steps_per_s"] > 0 and 0 < figures["training"]["rollout_fraction"] < 1
+    assert figures["replay"]["replay_env_steps_per_s"] > 0 and figures["replay"]["recorded_steps"] > 0
