@@ -35,14 +35,14 @@ def write_episode_figure(suite: str, index: int, out: Path | str) -> dict:
     labels = replay.label(env, episode)
     t = episode.time_s[:-1]
     load_N = episode.observations()[:-1, LOAD] * FORCE_SCALE_N
-    fig, (ax, band) = plt.subplots(2, 1, sharex=True, figsize=(8, 4.2), gridspec_kw={"height_ratios": [3, 1]})
+    fig, (ax, band) = plt.subplots(2, 1, sharex=True, figsize=(10, 4.2), gridspec_kw={"height_ratios": [3, 1]})
     for axis, name in enumerate("xyz"):
         ax.plot(t, load_N[:, axis], label=f"load force $^Bf_{{L,{name}}}$ (BioTac estimate)")
     pull = Scenario.from_dict(episode.scenario).pull
     if pull is not None:
         ax.axvline(pull.start, color="k", ls="--", lw=1, label="pull onset")
     ax.set_ylabel("N")
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the traces, clear of them
     dt = float(t[1] - t[0])
     for status, colour in COLOURS.items():
         mask = labels.status == status
@@ -52,7 +52,7 @@ def write_episode_figure(suite: str, index: int, out: Path | str) -> dict:
     band.bar(t[carry], 1.0, width=dt, bottom=0.0, color="tab:gray", label="receiver_can_carry")
     band.set_yticks([0.5, 1.5], ["can_carry", "label"])
     band.set_xlabel("time since the hold began (s)")
-    band.legend(fontsize=7, loc="upper left", ncol=2)
+    band.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.suptitle(f"{suite} episode {index}: what a release at each step earns")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
