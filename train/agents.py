@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib.resources
 import json
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -183,6 +184,30 @@ def checked_model_data(algo: str, path: Path | str) -> dict:
     return data
 
 
+# SB3 (>= 2.7) builds DQN's n-step buffer itself when ``n_steps`` > 1: it sets
+# ``replay_buffer_class = NStepReplayBuffer`` with ``replay_buffer_kwargs`` {n_steps, gamma}, and saves
+# both.  Loading such a file, it then sees a replay_buffer_class that was "passed" and warns that
+# ``n_steps`` is ignored -- yet the saved kwargs still carry n_steps, so the loaded buffer does use
+# n-step returns.  ``save_exclusions`` keeps the class SB3 chose out of new files (on loading, SB3
+# chooses it again, silently); ``load_model`` silences the false warning for files written before.
+_FALSE_NSTEP_WARNING = r"`n_steps=\d+` is ignored because a custom `replay_buffer_class` \(`NStepReplayBuffer`\)"
+
+
+def save_exclusions(model) -> list[str]:
+    """The attributes ``model.save(..., exclude=...)`` leaves out (see above): the replay buffer's
+    class when SB3 chose it itself (DQN with n-step returns)."""
+    from stable_baselines3.common.buffers import NStepReplayBuffer
+
+    chosen = getattr(model, "replay_buffer_class", None) is NStepReplayBuffer
+    return ["replay_buffer_class"] if chosen and model.replay_buffer_kwargs.get("n_steps") == model.n_steps else []
+
+
+def _nstep_buffer_saved(data: dict) -> bool:
+    """Whether a model file's data sets up n-step returns through the saved buffer kwargs (the false warning's case)."""
+    kwargs = data.get("replay_buffer_kwargs")
+    return isinstance(kwargs, dict) and data.get("n_steps", 1) > 1 and kwargs.get("n_steps") == data.get("n_steps")
+
+
 def load_model(algo: str, path: Path | str):
     """An SB3 model from its file, without an env: ``checked_model_data``, and an observation space
     that ``AgentPolicy`` can feed -- the ``features`` observation (FEATURES_DIM,) or a stack of
@@ -198,7 +223,10 @@ def load_model(algo: str, path: Path | str):
         raise ValueError(f"{path}: observation shape {shape}, not the env's features observation "
                          f"({frame},) or a stack of k of it (k x {frame},)")
     try:
-        return algo_class(algo).load(path, device="cpu")
+        with warnings.catch_warnings():
+            if _nstep_buffer_saved(data):
+                warnings.filterwarnings("ignore", message=_FALSE_NSTEP_WARNING, category=UserWarning)
+            return algo_class(algo).load(path, device="cpu")
     except (zipfile.BadZipFile, RuntimeError, EOFError, KeyError) as err:
         raise ValueError(f"{path}: cannot load the {algo} model ({err})") from None
 

@@ -20,7 +20,7 @@ import zipfile
 from pathlib import Path
 
 from handover_gym.run_files import write_atomically_with
-from train.agents import checked_model_data
+from train.agents import checked_model_data, save_exclusions
 
 CHECKPOINTS = "checkpoints"
 _MODEL_NAME = re.compile(r"model_(\d+)_steps\.zip")
@@ -32,8 +32,8 @@ def buffer_path(checkpoint: Path) -> Path:
 
 
 def save_model(model, path: Path) -> None:
-    """``model.save(path)``, written whole (module docstring)."""
-    write_atomically_with(path, model.save)
+    """``model.save(path)``, written whole (module docstring), without what ``save_exclusions`` leaves out."""
+    write_atomically_with(path, lambda file: model.save(file, exclude=save_exclusions(model)))
 
 
 def save_checkpoint(model, algo: str, out: Path) -> Path:

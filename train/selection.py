@@ -24,6 +24,7 @@ import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.vector import START_METHOD
+from train.agents import save_exclusions
 from train.episodes import SELECTION_SEED, SELECTION_SUITE, play, summarize, validation_scenarios
 
 EPISODES_PER_TASK = 4  # a pool task: a few episodes, so that long and short episodes balance out
@@ -94,7 +95,7 @@ class ValidationPool:
     def statuses(self, model) -> list[str]:
         """The status of each validation episode (in episode order) under ``model``'s deterministic policy."""
         buffer = io.BytesIO()
-        model.save(buffer)
+        model.save(buffer, exclude=save_exclusions(model))
         self._version += 1
         tasks = [(self._version, buffer.getvalue(), self._items[k:k + EPISODES_PER_TASK])
                  for k in range(0, len(self._items), EPISODES_PER_TASK)]
