@@ -23,6 +23,7 @@ from handover_gym.scenarios import (NOISE_SCALE_RANGE, PATIENCE_S, SAMPLER_V2, S
                                     sample)
 from handover_gym.sensing import FORCE_SOURCES, BioTacForceSource, make_force_source
 from handover_gym.session import CONTROLLERS, GraspSession
+from handover_gym.shipped_grasps import sampler_objects, shipped
 from handover_gym.world import PhysicsInstability
 
 _PLAIN_ACTION_TYPES = (int, np.int64, np.int32)
@@ -42,7 +43,7 @@ class WorldVersion:
 
 
 # The version table: ``ShadowHandover-vN`` is ``ShadowHandoverEnv(version=N)``; a version, once
-# released, is never changed (a test pins a v1 episode bit for bit).
+# released, is never changed (``tests/test_world_versions.py`` pins v1's episodes on any machine).
 # v2's BioTac responds to shear as the real one does (issue 18 item 3, ``biotac``: "skin_stretch");
 # v1's keeps its "patch_shift" response, the default.
 VERSIONS = {1: WorldVersion(Person, SamplerRanges()),
@@ -134,8 +135,10 @@ class ShadowHandoverEnv(gym.Env):
 
     ## Starting State
 
-    A settled tripod grasp of the scenario's object (drawn from a bank of grasps closed once per
-    process, each with randomised placement, posture and closing forces), the BioTacs tared, the
+    A settled tripod grasp of the scenario's object (drawn from a bank of grasps, each with
+    randomised placement, posture and closing forces: shipped with the package for every object the
+    default samplers and the suites draw, ``shipped_grasps``, else closed once per process at the
+    object's first reset, about 250 ms), the BioTacs tared, the
     effort controller's references captured.  Without ``options["scenario"]`` the scenario is
     drawn from ``scenarios.sample`` with the env's generator.
 
@@ -177,7 +180,7 @@ class ShadowHandoverEnv(gym.Env):
     | ``reward`` | None | ``RewardSpec`` (or dict) |
     | ``patience_s`` | 2.0 | how long a pull waits for the release before it is missed |
     | ``force_limit_N`` | 10.0 | fingertip force beyond which the episode ends as ``over_force`` |
-    | ``grasp_bank_size`` | 4 | settled grasps kept per object (``prefill_grasp_bank`` builds them all) |
+    | ``grasp_bank_size`` | 4 | settled grasps kept per object (the shipped ones first, ``shipped_grasps``) |
     | ``render_mode`` | None | ``rgb_array``, ``depth_array`` or ``human`` (Gymnasium's MuJoCo renderer) |
     | ``width``, ``height`` | 480 | rendered image size in pixels, 1 to ``MAX_RENDER_PIXELS`` |
 
@@ -253,7 +256,7 @@ class ShadowHandoverEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, observation_shape(observation, window), np.float32)
         self.action_space = spaces.Discrete(2)
         self.render_mode, self.width, self.height = render_mode, width, height
-        self._bank = GraspBank(grasp_bank_size, objects_kept=OBJECTS_KEPT)
+        self._bank = GraspBank(grasp_bank_size, objects_kept=OBJECTS_KEPT, shipped=shipped())
         self._sessions: LruCache = LruCache(OBJECTS_KEPT)  # ObjectSpec -> GraspSession
         self._session: GraspSession | None = None
         self._tracker: OutcomeTracker | None = None
@@ -314,15 +317,10 @@ class ShadowHandoverEnv(gym.Env):
         return self.observations.observation(), reward, terminated, False, info
 
     def prefill_grasp_bank(self) -> int:
-        """Close the bank's grasps of every object the sampler can draw (or of ``object``), so
-        that no later reset pays for it (about 35 ms per grasp; 54 objects x 4 grasps by default).
-        Returns the number of objects."""
-        if self.object_spec is not None:
-            objects = [self.object_spec]
-        else:
-            r = self.sampler
-            objects = [ObjectSpec(shape, size, mass, friction) for shape in r.shapes for size in r.sizes_m
-                       for mass in r.masses_kg for friction in r.frictions]
+        """Fill the bank with the grasps of every object the sampler can draw (or of ``object``),
+        so that no later reset pays for them: the shipped ones (``shipped_grasps``) are read, the
+        others closed (about 60 ms per grasp).  Returns the number of objects."""
+        objects = [self.object_spec] if self.object_spec is not None else sampler_objects(self.sampler)
         for obj in objects:
             session = self._session_for(obj)
             self._bank.draw(session.world, session.servo, np.random.default_rng(0))

@@ -115,34 +115,44 @@ class BankedGrasp:
     holding_torque_nm: np.ndarray
 
 
+def settle_grasps(world: World, servo: PositionController, params: GraspParams, ks) -> list[BankedGrasp]:
+    """The bank's grasps number ``ks`` of ``world``'s object: the k-th closed with the generator
+    seeded by (k, a checksum of the object spec), so that every process settles the same ones."""
+    checksum = zlib.crc32(json.dumps(world.object_spec.to_dict(), sort_keys=True).encode())
+    grasps = []
+    for k in ks:
+        result = close_grasp(world, np.random.default_rng([k, checksum]), params, servo)
+        grasps.append(BankedGrasp(world.get_state(), result.holding_torque_nm))
+    return grasps
+
+
 class GraspBank:
     """Settled grasps built once per process and per object, drawn at every reset.
 
     Closing a grasp costs 0.8 s of simulated time (about a fifth of an episode's cost); RL resets
-    thousands of times.  The bank closes ``size`` grasps of an object the first time it is asked
-    for it, each with its own randomised placement, posture and closing forces, and then hands out
-    one of them per episode, drawn with the episode's generator.  The k-th grasp of an object is
-    closed with the generator seeded by (k, a checksum of the object spec), so every process builds
-    the same bank and an episode is the same whatever ran before it.  The grasps of the
-    ``objects_kept`` most recently drawn objects are kept (``cache.LruCache``); an object dropped
-    and drawn again gets the same grasps, closed again.
+    thousands of times.  The bank holds ``size`` grasps of an object from the first time it is
+    asked for it, each with its own randomised placement, posture and closing forces, and then
+    hands out one of them per episode, drawn with the episode's generator.  The grasps come from
+    ``shipped`` (a ``shipped_grasps.ShippedGrasps``: the package's, settled ahead) when it holds
+    the object's world, and are settled here otherwise (``settle_grasps``): either way the k-th
+    grasp of an object is the same in every process, so an episode is the same whatever ran
+    before it.  The grasps of the ``objects_kept`` most recently drawn objects are kept
+    (``cache.LruCache``); an object dropped and drawn again gets the same grasps again.
     """
 
-    def __init__(self, size: int = 8, params: GraspParams = GraspParams(), objects_kept: int = OBJECTS_KEPT):
+    def __init__(self, size: int = 8, params: GraspParams = GraspParams(), objects_kept: int = OBJECTS_KEPT,
+                 shipped=None):
         if size < 1:
             raise ValueError(f"grasp bank size must be >= 1, got {size}")
         self.size = size
         self.params = params
+        self.shipped = shipped
         self._grasps = LruCache(objects_kept)
 
     def draw(self, world: World, servo: PositionController, rng: np.random.Generator) -> BankedGrasp:
-        grasps = self._grasps.get_or_build(world.object_spec, lambda: self._close_all(world, servo))
+        grasps = self._grasps.get_or_build(world.object_spec, lambda: self._grasps_of(world, servo))
         return grasps[int(rng.integers(self.size))]
 
-    def _close_all(self, world: World, servo: PositionController) -> list[BankedGrasp]:
-        checksum = zlib.crc32(json.dumps(world.object_spec.to_dict(), sort_keys=True).encode())
-        grasps = []
-        for k in range(self.size):
-            result = close_grasp(world, np.random.default_rng([k, checksum]), self.params, servo)
-            grasps.append(BankedGrasp(world.get_state(), result.holding_torque_nm))
-        return grasps
+    def _grasps_of(self, world: World, servo: PositionController) -> list[BankedGrasp]:
+        grasps = [] if self.shipped is None else self.shipped.get(world, self.params, servo)[:self.size]
+        return grasps + settle_grasps(world, servo, self.params, range(len(grasps), self.size))

@@ -1,7 +1,9 @@
-"""The env's versions (issue 18 item 4): v2 is registered and the default; v1 stays, unchanged."""
+"""The env's versions (issue 18 item 4): v2 is registered and the default; v1 stays, unchanged
+(pinned portably, issue 25 item 1)."""
 
 import hashlib
 import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -22,31 +24,95 @@ V1_PAPER_SCENARIO = {
     "sensor": {"noise_scale": 1.0, "drift_scale": 1.0}, "duration": 4.867}
 
 
-def episode_digest(env, seed, scenario=None, release_at_s=None):
-    """(sha256 prefix of every observation, reward and the outcome, the status) of one episode."""
-    digest = hashlib.sha256()
+PINS = Path(__file__).parent / "data" / "v1_pins.npz"
+PIN_STRIDE = 10  # every 10th observation (0.1 s apart) is pinned
+# How far v1's pinned observations may move from one machine to another (in observation units: forces
+# / 5 N, so 1e-5 is 50 µN).  Measured on this code (issue 25): nudging every qpos or qvel entry by one
+# ulp at every step, a harsher stand-in for another CPU's last bits, moved an observation by at most
+# 2.3e-10 over whole episodes (statuses and event times unchanged); other OpenBLAS kernels
+# (OPENBLAS_CORETYPE Prescott, Sandybridge), numpy without AVX2/FMA (NPY_DISABLE_CPU_FEATURES) and
+# numba for a generic CPU moved them by at most 6e-18.  A v1 constant changed by 1 % moves them by
+# 6e-3 or more (the grasp's closing force: 6.3e-3 within 10 steps; the person's stiffness or
+# damping: 7.7e-3 in the sampled episode, and the handover ends two steps later): the tolerance sits
+# 4e4 times above the first and 600 times below the second.
+OBSERVATION_ATOL = 1e-5
+PHYSICS_RTOL = 1e-6  # the outcome's physical figures (peak force, load share): same margins
+# The pinned episodes: (seed, scenario, release time or None) and how they ended, played by v1 at
+# commit f2c8bfc (the last one before v2) on the machine that wrote the pins, whose digests were
+# the same at f2c8bfc and after v2.  Statuses, step counts and event times are exact on any machine.
+V1_PINNED = {
+    "seed3_paper_hold": ((3, V1_PAPER_SCENARIO, None),
+                         {"status": "missed_handover", "steps": 437, "time_s": 4.37, "release_time_s": None,
+                          "pull_onset_s": 2.367, "latency_s": None, "object_fell": False, "pulled_out": False,
+                          "drop_cause": None, "reward": -1.0, "peak_force_N": 3.781372379506466,
+                          "person_load_share": None}),
+    "seed7_sampled_hold": ((7, None, None),  # a scenario drawn by v1's sampler
+                           {"status": "held", "steps": 1189, "time_s": 11.89, "release_time_s": None,
+                            "pull_onset_s": None, "latency_s": None, "object_fell": False, "pulled_out": False,
+                            "drop_cause": None, "reward": 1.0, "peak_force_N": 3.7661161085991637,
+                            "person_load_share": None}),
+    "seed11_paper_release": ((11, V1_PAPER_SCENARIO, 2.367 + 0.3),
+                             {"status": "handover", "steps": 291, "time_s": 2.91, "release_time_s": 2.67,
+                              "pull_onset_s": 2.367, "latency_s": 0.30299999999999994, "object_fell": False,
+                              "pulled_out": False, "drop_cause": None, "reward": 0.8485,
+                              "peak_force_N": 3.3787293976019255, "person_load_share": 0.11473468996472819}),
+}
+_PHYSICAL = ("peak_force_N", "person_load_share")
+
+
+def play(env, seed, scenario=None, release_at_s=None):
+    """(every observation (steps + 1, 31), every reward, the final info) of one episode that
+    releases at ``release_at_s`` (never if None)."""
     obs, info = env.reset(seed=seed, options=None if scenario is None else {"scenario": scenario})
-    digest.update(obs.tobytes())
+    observations, rewards = [obs], []
     while True:
         action = int(release_at_s is not None and info["time_s"] >= release_at_s - 1e-9)
         obs, reward, terminated, truncated, info = env.step(action)
-        digest.update(obs.tobytes())
-        digest.update(np.float64(reward).tobytes())
+        observations.append(obs)
+        rewards.append(reward)
         if terminated or truncated:
-            digest.update(json.dumps(info.get("outcome"), sort_keys=True).encode())
-            return digest.hexdigest()[:16], info.get("outcome", {}).get("status")
+            return np.array(observations), np.array(rewards), info
 
 
-# Measured on v1 before issue 18's change (commit f2c8bfc), with /tmp's pin script; the same digests
-# after it: v1 plays bit for bit as it did.
-@pytest.mark.parametrize("seed, scenario, release_at_s, expected", [
-    (3, V1_PAPER_SCENARIO, None, ("6304c9e9a1bc15ad", "missed_handover")),
-    (7, None, None, ("25abad1e527f73c8", "held")),  # a scenario drawn by v1's sampler
-    (11, V1_PAPER_SCENARIO, 2.367 + 0.3, ("2df6e4c25ce43e1b", "handover")),
-])
-def test_v1_plays_as_it_did_before_v2_bit_for_bit(seed, scenario, release_at_s, expected):
+@pytest.mark.parametrize("name", list(V1_PINNED))
+def test_v1_plays_as_it_did_before_v2_on_any_machine(name):
+    """Exact: status, steps, event times, reward; within the tolerances above: the observations
+    (every ``PIN_STRIDE``-th, whole episode) and the physical figures."""
+    case, pinned = V1_PINNED[name]
+    observations, rewards, info = play(gym.make("handover_gym/ShadowHandover-v1").unwrapped, *case)
+    outcome = {**info["outcome"], "steps": len(rewards), "reward": rewards[-1]}
+    assert {k: v for k, v in outcome.items() if k not in _PHYSICAL} == {k: v for k, v in pinned.items() if k not in _PHYSICAL}
+    for key in _PHYSICAL:
+        assert outcome[key] == (None if pinned[key] is None else pytest.approx(pinned[key], rel=PHYSICS_RTOL))
+    with np.load(PINS) as pins:
+        np.testing.assert_allclose(observations[::PIN_STRIDE], pins[name], rtol=0, atol=OBSERVATION_ATOL)
+
+
+def digest(observations, rewards, info) -> str:
+    digest = hashlib.sha256(observations.tobytes())
+    digest.update(rewards.tobytes())
+    digest.update(json.dumps(info.get("outcome"), sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_the_same_episode_twice_in_one_process_is_the_same_bit_for_bit(version):
+    """What cannot carry from machine to machine (the last bits) holds on one: a new env, and the
+    same env after other episodes, play an episode exactly as the first env did."""
+    env = gym.make(f"handover_gym/ShadowHandover-v{version}").unwrapped
+    first = digest(*play(env, 11, V1_PAPER_SCENARIO, 2.667))
+    play(env, 5)
+    again = digest(*play(env, 11, V1_PAPER_SCENARIO, 2.667))
+    fresh = digest(*play(gym.make(f"handover_gym/ShadowHandover-v{version}").unwrapped, 11, V1_PAPER_SCENARIO, 2.667))
+    assert first == again == fresh
+
+
+def write_pins(path: Path = PINS) -> None:
+    """Write the pinned observations (``python tests/test_world_versions.py``).  v1 never changes:
+    the file was written once, by this function's player run on f2c8bfc's ``handover_gym``, and on
+    that machine this code writes the same file (checked, array for array)."""
     env = gym.make("handover_gym/ShadowHandover-v1").unwrapped
-    assert episode_digest(env, seed, scenario, release_at_s) == expected
+    np.savez_compressed(path, **{name: play(env, *case)[0][::PIN_STRIDE] for name, (case, _) in V1_PINNED.items()})
 
 
 def test_v2_is_registered_and_the_default_and_v1_keeps_its_receiver_and_sampler():
@@ -78,3 +144,7 @@ def test_v2_passes_gymnasiums_env_checker():
     from gymnasium.utils.env_checker import check_env
 
     check_env(gym.make("handover_gym/ShadowHandover-v2").unwrapped, skip_render_check=True)
+
+
+if __name__ == "__main__":
+    write_pins()

@@ -1,0 +1,55 @@
+"""How long a new env's first resets take, against the same resets once warm (issue 25 item 2).
+
+    python -m eval.bench_reset [--resets 200] [--env handover_gym/ShadowHandover-v2]
+
+Run it in a fresh process (the numbers are the point): a ``gym.make`` env is reset ``--resets``
+times with seed i at reset i, each reset timed; then the same resets again, now that every object
+the env met is warm.  Prints (and returns) the totals, their ratio, and the slowest first-pass reset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import handover_gym  # noqa: F401  (registers the environments)
+
+
+def reset_times_s(env, resets: int) -> np.ndarray:
+    """Wall time (s) of ``env.reset(seed=i)`` for i = 0 .. resets - 1."""
+    times = np.empty(resets)
+    for i in range(resets):
+        start = time.perf_counter()
+        env.reset(seed=i)
+        times[i] = time.perf_counter() - start
+    return times
+
+
+def measure(env_id: str, resets: int) -> dict:
+    start = time.perf_counter()
+    env = gym.make(env_id)
+    make_s = time.perf_counter() - start
+    first, warm = reset_times_s(env, resets), reset_times_s(env, resets)
+    return {"env": env_id, "resets": resets, "gym_make_s": round(make_s, 4),
+            "first_total_s": round(first.sum(), 4), "warm_total_s": round(warm.sum(), 4),
+            "ratio": round(first.sum() / warm.sum(), 2), "first_max_ms": round(1e3 * first.max(), 1),
+            "first_reset_ms": round(1e3 * first[0], 1), "first_median_ms": round(1e3 * np.median(first), 2),
+            "warm_median_ms": round(1e3 * np.median(warm), 2), "first_over_50ms": int((first > 0.05).sum())}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--resets", type=int, default=200)
+    parser.add_argument("--env", default="handover_gym/ShadowHandover-v2")
+    args = parser.parse_args(argv)
+    result = measure(args.env, args.resets)
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()
