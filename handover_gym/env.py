@@ -191,8 +191,9 @@ class ShadowHandoverEnv(gym.Env):
     ``gym.make`` does not wrap this env in Gymnasium's passive env checker (the registration sets
     ``disable_env_checker``): the checker keeps a half-done state after a first ``reset`` that
     raises, so one bad scenario would break every later ``step``.  The tests run Gymnasium's full
-    ``check_env`` instead.  A ``reset`` that raises (a bad scenario or option) leaves the env as it
-    was.
+    ``check_env`` instead, render checks included, on a machine without a display (where an env's
+    ``metadata["render_modes"]`` leaves ``human`` out).  A ``reset`` that raises (a bad scenario or
+    option) leaves the env as it was.
 
     ## Version History
 
@@ -217,6 +218,8 @@ class ShadowHandoverEnv(gym.Env):
     * v0: first release.
     """
 
+    # Every mode the class can render; an instance declares ``human`` only where a display exists
+    # (``__init__``), since Gymnasium's ``check_env`` builds the env in each declared mode.
     metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 25}
 
     def __init__(self, object=None, version: int = LATEST_VERSION, observation: str = "features", window: int = DEFAULT_WINDOW,
@@ -231,8 +234,10 @@ class ShadowHandoverEnv(gym.Env):
             raise ValueError(f"force_source must be one of {FORCE_SOURCES}, got {force_source!r}")
         if observation == "raw" and force_source != "biotac":
             raise ValueError("observation 'raw' needs force_source 'biotac' (the oracle has no electrodes)")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        modes = type(self).metadata["render_modes"]
+        if render_mode is not None and render_mode not in modes:
+            raise ValueError(f"render_mode must be one of {modes} or None, got {render_mode!r}")
+        self.metadata = {**type(self).metadata, "render_modes": [m for m in modes if m != "human" or _has_display()]}
         for key, value in (("width", width), ("height", height)):
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_RENDER_PIXELS:
                 raise ValueError(f"{key} must be an integer in [1, {MAX_RENDER_PIXELS}] pixels, got {value!r}")

@@ -42,11 +42,19 @@ def with_pull(pull_start=1.0, duration=3.5):
     return Scenario(ObjectSpec("cube"), (PerturbationEvent("pull", pull_start, 1.0, 4.0),), duration=duration)
 
 
-def test_gymnasium_env_checker_passes():
+@pytest.mark.parametrize("version", [1, 2])
+def test_gymnasiums_full_env_checker_passes_on_a_machine_without_a_display(version, monkeypatch):
+    """Every check, render included: the checker builds the env in each declared render mode and
+    renders it (``rgb_array``, ``depth_array`` with EGL); ``human`` is declared only with a display."""
     from gymnasium.utils.env_checker import check_env
 
-    env = gym.make(ENV_ID).unwrapped
-    check_env(env, skip_render_check=True)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = gym.make(f"handover_gym/ShadowHandover-v{version}").unwrapped
+    assert env.metadata["render_modes"] == ["rgb_array", "depth_array"]
+    check_env(env)
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert "human" in gym.make(f"handover_gym/ShadowHandover-v{version}").unwrapped.metadata["render_modes"]
 
 
 def test_stable_baselines3_env_checker_passes():

@@ -140,11 +140,5 @@ def test_an_unknown_version_is_refused_naming_the_allowed_ones(version):
         ShadowHandoverEnv(version=version)
 
 
-def test_v2_passes_gymnasiums_env_checker():
-    from gymnasium.utils.env_checker import check_env
-
-    check_env(gym.make("handover_gym/ShadowHandover-v2").unwrapped, skip_render_check=True)
-
-
 if __name__ == "__main__":
     write_pins()
