@@ -1,0 +1,126 @@
+"""The env's rate through the clients researchers use, beside the project's batched env (issue 25 item 3).
+
+    python -m eval.bench_clients --out results/clients [--steps 20000] [--zoo-python PYTHON]
+
+Each client trains PPO for ``--steps`` env steps in a fresh process, one after another:
+
+- ``batched``: the project's training (``train.train``, ``train/configs/ppo.yml``) on its
+  ``BatchedVectorEnv`` (8 envs: this process and one worker), run first and again last;
+- ``rl-zoo3``: ``python -m rl_zoo3.train`` with ``train/configs/ppo.yml`` (8 envs in SB3's
+  ``DummyVecEnv``, its default), run with ``--zoo-python``, an interpreter that has rl-zoo3 (not a
+  project dependency); skipped without it;
+- ``cleanrl``: ``examples/cleanrl_ppo.py`` (8 ``gym.make`` envs in Gymnasium's ``SyncVectorEnv``);
+- ``subproc``: SB3's PPO on ``SubprocVecEnv`` (8 envs, one process each) with ppo.yml's numbers
+  (rollout, batch, epochs, network), without its wrappers.
+
+A client's rate is env steps over its training's wall time, as the client reports it (SB3's
+``time/fps``; the project's ``env_steps_per_s``; the CleanRL script's ``env_steps_per_s``);
+``process_s`` is the whole process, imports and env construction included.  Writes
+``clients.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_ID = "handover_gym/ShadowHandover-v2"
+N_ENVS = 8
+
+
+def _run(cmd: list[str], cwd: Path) -> tuple[str, float]:
+    start = time.perf_counter()
+    done = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    elapsed = time.perf_counter() - start
+    if done.returncode:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({done.returncode}):\n{done.stderr[-3000:]}")
+    return done.stdout + done.stderr, elapsed
+
+
+def _last_fps(log: str) -> float:
+    """SB3's last ``| fps | N |`` line."""
+    found = re.findall(r"\|\s*fps\s*\|\s*([0-9.]+)\s*\|", log)
+    if not found:
+        raise RuntimeError(f"no fps in the log:\n{log[-2000:]}")
+    return float(found[-1])
+
+
+def batched(steps: int, out: Path) -> dict:
+    run = out / f"batched-{time.time_ns()}"
+    log, process_s = _run([sys.executable, "-c", f"from train.train import train; train('ppo', 0, {steps}, {str(run)!r})"], ROOT)
+    info = json.loads((run / "train.json").read_text())
+    return {"env_steps_per_s": round(info["env_steps_per_s"], 1), "env_steps": info["steps"], "process_s": round(process_s, 1)}
+
+
+def rl_zoo3(steps: int, out: Path, python: str) -> dict:
+    log, process_s = _run([python, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID, "--gym-packages", "handover_gym",
+                           "--conf-file", str(ROOT / "train/configs/ppo.yml"), "-n", str(steps), "-f", str(out / "zoo-logs"),
+                           "--eval-freq", "-1", "--seed", "0"], ROOT)
+    return {"env_steps_per_s": _last_fps(log), "env_steps": steps, "process_s": round(process_s, 1)}
+
+
+def cleanrl(steps: int, out: Path) -> dict:
+    log, process_s = _run([sys.executable, str(ROOT / "examples/cleanrl_ppo.py"), "--total-steps", str(steps),
+                           "--num-envs", str(N_ENVS)], ROOT)
+    result = json.loads(log.strip().splitlines()[-1])
+    return {"env_steps_per_s": result["env_steps_per_s"], "env_steps": result["env_steps"], "process_s": round(process_s, 1)}
+
+
+def subproc(steps: int, out: Path) -> dict:
+    log, process_s = _run([sys.executable, "-m", "eval.bench_clients", "--subproc-run", str(steps)], ROOT)
+    return {"env_steps_per_s": _last_fps(log), "env_steps": steps, "process_s": round(process_s, 1)}
+
+
+def _subproc_run(steps: int) -> None:
+    """PPO on SB3's ``SubprocVecEnv`` (the ``subproc`` client, in its own process)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    import handover_gym  # noqa: F401  (registers the environments)
+
+    torch.set_num_threads(1)
+    env = make_vec_env(ENV_ID, n_envs=N_ENVS, seed=0, vec_env_cls=SubprocVecEnv)
+    model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, n_epochs=10, gamma=1.0, gae_lambda=0.95,
+                learning_rate=3e-4, ent_coef=0.01, policy_kwargs={"net_arch": [64, 64]}, seed=0, verbose=1, device="cpu")
+    model.learn(steps)
+    env.close()
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("results/clients"))
+    parser.add_argument("--steps", type=int, default=20_000)
+    parser.add_argument("--zoo-python", default=None, help="a Python with rl_zoo3 installed (default: skip rl-zoo3)")
+    parser.add_argument("--subproc-run", type=int, default=None, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.subproc_run is not None:
+        _subproc_run(args.subproc_run)
+        return {}
+    args.out.mkdir(parents=True, exist_ok=True)
+    clients = [("batched", lambda: batched(args.steps, args.out))]
+    if args.zoo_python:
+        clients.append(("rl-zoo3", lambda: rl_zoo3(args.steps, args.out, args.zoo_python)))
+    clients += [("cleanrl", lambda: cleanrl(args.steps, args.out)), ("subproc", lambda: subproc(args.steps, args.out)),
+                ("batched-again", lambda: batched(args.steps, args.out))]
+    results = {}
+    for name, run in clients:
+        results[name] = run()
+        print(name, json.dumps(results[name]), flush=True)
+    reference = (results["batched"]["env_steps_per_s"] + results["batched-again"]["env_steps_per_s"]) / 2
+    for figures in results.values():
+        figures["over_batched"] = round(figures["env_steps_per_s"] / reference, 2)
+    (args.out / "clients.json").write_text(json.dumps(results, indent=2) + "\n")
+    print(json.dumps(results, indent=2))
+    return results
+
+
+if __name__ == "__main__":
+    main()
