@@ -5,9 +5,10 @@
 Each client trains PPO for ``--steps`` env steps in a fresh process, one after another:
 
 - ``batched``: the project's training (``train.train``, ``train/configs/ppo.yml``) on its
-  ``BatchedVectorEnv`` (8 envs: this process and one worker), run first and again last;
+  ``BatchedVectorEnv`` (8 envs: this process and one worker), run first and again fourth (the
+  reference: the mean of the two);
 - ``rl-zoo3``: ``python -m rl_zoo3.train`` with ``train/configs/ppo.yml`` (8 envs in SB3's
-  ``DummyVecEnv``, its default), run with ``--zoo-python``, an interpreter that has rl-zoo3 (not a
+  ``DummyVecEnv``, its default; run last), run with ``--zoo-python``, an interpreter that has rl-zoo3 (not a
   project dependency); skipped without it;
 - ``cleanrl``: ``examples/cleanrl_ppo.py`` (8 ``gym.make`` envs in Gymnasium's ``SyncVectorEnv``);
 - ``subproc``: SB3's PPO on ``SubprocVecEnv`` (8 envs, one process each) with ppo.yml's numbers
@@ -16,7 +17,7 @@ Each client trains PPO for ``--steps`` env steps in a fresh process, one after a
 A client's rate is env steps over its training's wall time, as the client reports it (SB3's
 ``time/fps``; the project's ``env_steps_per_s``; the CleanRL script's ``env_steps_per_s``);
 ``process_s`` is the whole process, imports and env construction included.  Writes
-``clients.json``.
+``clients.json`` (after each client) and each client's log.
 """
 
 from __future__ import annotations
@@ -34,13 +35,16 @@ ENV_ID = "handover_gym/ShadowHandover-v2"
 N_ENVS = 8
 
 
-def _run(cmd: list[str], cwd: Path) -> tuple[str, float]:
+def _run(cmd: list[str], cwd: Path, log_path: Path) -> tuple[str, float]:
+    """(the output, the wall time in s) of ``cmd``, its output also in ``log_path`` as it runs."""
     start = time.perf_counter()
-    done = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    with log_path.open("w") as log:
+        code = subprocess.run(cmd, cwd=cwd, stdout=log, stderr=subprocess.STDOUT, text=True).returncode
     elapsed = time.perf_counter() - start
-    if done.returncode:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({done.returncode}):\n{done.stderr[-3000:]}")
-    return done.stdout + done.stderr, elapsed
+    output = log_path.read_text()
+    if code:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({code}):\n{output[-3000:]}")
+    return output, elapsed
 
 
 def _last_fps(log: str) -> float:
@@ -52,8 +56,15 @@ def _last_fps(log: str) -> float:
 
 
 def batched(steps: int, out: Path) -> dict:
+    """``train.train`` with ppo.yml, its closing validation cut to one episode: the rate leaves the
+    evaluations out anyway, and 200 validation episodes would double the process's time."""
     run = out / f"batched-{time.time_ns()}"
-    log, process_s = _run([sys.executable, "-c", f"from train.train import train; train('ppo', 0, {steps}, {str(run)!r})"], ROOT)
+    config = out / "ppo-one-validation-episode.yml"
+    text = (ROOT / "train/configs/ppo.yml").read_text()
+    config.write_text(re.sub(r"eval_episodes: *\d+", "eval_episodes: 1", text))
+    log, process_s = _run([sys.executable, "-c",
+                           f"from train.train import train; train('ppo', 0, {steps}, {str(run)!r}, {str(config)!r})"], ROOT,
+                          run.with_suffix(".log"))
     info = json.loads((run / "train.json").read_text())
     return {"env_steps_per_s": round(info["env_steps_per_s"], 1), "env_steps": info["steps"], "process_s": round(process_s, 1)}
 
@@ -61,19 +72,20 @@ def batched(steps: int, out: Path) -> dict:
 def rl_zoo3(steps: int, out: Path, python: str) -> dict:
     log, process_s = _run([python, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID, "--gym-packages", "handover_gym",
                            "--conf-file", str(ROOT / "train/configs/ppo.yml"), "-n", str(steps), "-f", str(out / "zoo-logs"),
-                           "--eval-freq", "-1", "--seed", "0"], ROOT)
+                           "--eval-freq", "-1", "--seed", "0"], ROOT, out / "rl-zoo3.log")
     return {"env_steps_per_s": _last_fps(log), "env_steps": steps, "process_s": round(process_s, 1)}
 
 
 def cleanrl(steps: int, out: Path) -> dict:
     log, process_s = _run([sys.executable, str(ROOT / "examples/cleanrl_ppo.py"), "--total-steps", str(steps),
-                           "--num-envs", str(N_ENVS)], ROOT)
+                           "--num-envs", str(N_ENVS)], ROOT, out / "cleanrl.log")
     result = json.loads(log.strip().splitlines()[-1])
     return {"env_steps_per_s": result["env_steps_per_s"], "env_steps": result["env_steps"], "process_s": round(process_s, 1)}
 
 
 def subproc(steps: int, out: Path) -> dict:
-    log, process_s = _run([sys.executable, "-m", "eval.bench_clients", "--subproc-run", str(steps)], ROOT)
+    log, process_s = _run([sys.executable, "-m", "eval.bench_clients", "--subproc-run", str(steps)], ROOT,
+                          out / "subproc.log")
     return {"env_steps_per_s": _last_fps(log), "env_steps": steps, "process_s": round(process_s, 1)}
 
 
@@ -105,15 +117,15 @@ def main(argv: list[str] | None = None) -> dict:
         _subproc_run(args.subproc_run)
         return {}
     args.out.mkdir(parents=True, exist_ok=True)
-    clients = [("batched", lambda: batched(args.steps, args.out))]
-    if args.zoo_python:
+    clients = [("batched", lambda: batched(args.steps, args.out)), ("cleanrl", lambda: cleanrl(args.steps, args.out)),
+               ("subproc", lambda: subproc(args.steps, args.out)), ("batched-again", lambda: batched(args.steps, args.out))]
+    if args.zoo_python:  # the slowest last, right after the second batched run
         clients.append(("rl-zoo3", lambda: rl_zoo3(args.steps, args.out, args.zoo_python)))
-    clients += [("cleanrl", lambda: cleanrl(args.steps, args.out)), ("subproc", lambda: subproc(args.steps, args.out)),
-                ("batched-again", lambda: batched(args.steps, args.out))]
     results = {}
     for name, run in clients:
         results[name] = run()
         print(name, json.dumps(results[name]), flush=True)
+        (args.out / "clients.json").write_text(json.dumps(results, indent=2) + "\n")
     reference = (results["batched"]["env_steps_per_s"] + results["batched-again"]["env_steps_per_s"]) / 2
     for figures in results.values():
         figures["over_batched"] = round(figures["env_steps_per_s"] / reference, 2)

@@ -4,7 +4,8 @@
 
 Run it in a fresh process (the numbers are the point): a ``gym.make`` env is reset ``--resets``
 times with seed i at reset i, each reset timed; then the same resets again, now that every object
-the env met is warm.  Prints (and returns) the totals, their ratio, and the slowest first-pass reset.
+the env met is warm.  Prints (and returns) the totals, their ratio, the very first reset (which also
+pays the process's one-off loading of numba's cached kernels) and the slowest first-pass reset after it.
 """
 
 from __future__ import annotations
@@ -36,9 +37,10 @@ def measure(env_id: str, resets: int) -> dict:
     first, warm = reset_times_s(env, resets), reset_times_s(env, resets)
     return {"env": env_id, "resets": resets, "gym_make_s": round(make_s, 4),
             "first_total_s": round(first.sum(), 4), "warm_total_s": round(warm.sum(), 4),
-            "ratio": round(first.sum() / warm.sum(), 2), "first_max_ms": round(1e3 * first.max(), 1),
-            "first_reset_ms": round(1e3 * first[0], 1), "first_median_ms": round(1e3 * np.median(first), 2),
-            "warm_median_ms": round(1e3 * np.median(warm), 2), "first_over_50ms": int((first > 0.05).sum())}
+            "ratio": round(first.sum() / warm.sum(), 2), "first_reset_ms": round(1e3 * first[0], 1),
+            "first_pass_max_after_the_first_ms": round(1e3 * first[1:].max(), 1),
+            "first_median_ms": round(1e3 * np.median(first), 2), "warm_median_ms": round(1e3 * np.median(warm), 2),
+            "first_over_50ms": int((first > 0.05).sum())}
 
 
 def main(argv: list[str] | None = None) -> dict:

@@ -6,6 +6,7 @@
     handover eval --suite NAME --policy A,B --out DIR   policies over a suite (summary.json, .md)
     handover collect / fit-gmm / tune              the GMM-Bayes model and the baselines' thresholds
     handover make-suites --out DIR                 the fixed scenario suites (eval/suites/*.json)
+    handover ship-grasps                           the settled grasps shipped in handover_gym/data
     handover video --scenario FILE.json --out clip.mp4   a clip of one episode
     handover soak --out DIR                        reliability: memory over 10^5 steps, kill-and-resume
     handover paper --out DIR                       the main job: the paper experiment and its report
@@ -79,6 +80,12 @@ def _make_suites(args: argparse.Namespace) -> dict:
     from handover_gym.suites import write_suites
 
     return write_suites(args.out)
+
+
+def _ship_grasps(args: argparse.Namespace) -> dict:
+    from eval.ship_grasps import ship_grasps
+
+    return ship_grasps(args.out)
 
 
 def _video(args: argparse.Namespace) -> dict:
@@ -181,6 +188,10 @@ def build_parser() -> argparse.ArgumentParser:
     suites = sub.add_parser("make-suites", help="write the fixed scenario suites from their seeds")
     suites.add_argument("--out", type=Path, default=Path("eval/suites"), help="output directory (default: eval/suites)")
     suites.set_defaults(run=_make_suites)
+    grasps = sub.add_parser("ship-grasps", help="settle the grasps that ship with the package (handover_gym/data)")
+    grasps.add_argument("--out", type=Path, default=None,
+                        help="output file (default: the package's handover_gym/data/settled_grasps.npz)")
+    grasps.set_defaults(run=_ship_grasps)
     video = sub.add_parser("video", help="record one episode of a scenario as a video")
     video.add_argument("--scenario", type=Path, required=True, help="a JSON file holding one scenario")
     video.add_argument("--out", type=Path, required=True, help="the video file (.mp4)")

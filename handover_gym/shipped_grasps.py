@@ -5,7 +5,7 @@ draws 54 objects, so a fresh env paid about 13 s over its first few hundred rese
 process paid it again.  The grasps of every object that the default samplers (v1's and v2's) and
 the shipped suites draw are settled once, by
 
-    python -m handover_gym.shipped_grasps          # rewrites handover_gym/data/settled_grasps.npz
+    handover ship-grasps          # rewrites handover_gym/data/settled_grasps.npz (eval/ship_grasps.py)
 
 and the bank hands them out instead of settling them (``GraspBank(shipped=...)``).  Any other
 object is settled at its first use, as before.
@@ -31,7 +31,6 @@ import functools
 import hashlib
 import importlib.resources
 import json
-import sys
 from dataclasses import asdict
 from pathlib import Path
 
@@ -43,6 +42,7 @@ from handover_gym.grasp import BankedGrasp, GraspParams, settle_grasps
 from handover_gym.objects import ObjectSpec
 from handover_gym.person import Person
 from handover_gym.scenarios import SamplerRanges
+from handover_gym.session import GraspSession
 from handover_gym.world import World
 
 DATA_FILE = "settled_grasps.npz"  # in handover_gym/data (package data)
@@ -127,24 +127,10 @@ def sampler_objects(ranges: SamplerRanges) -> list[ObjectSpec]:
             for mass in ranges.masses_kg for friction in ranges.frictions]
 
 
-def shipped_worlds() -> list[tuple[type[Person], ObjectSpec]]:
-    """The (person model, object) pairs whose grasps ship: every version's default sampler, and the
-    shipped suites (v2's) with the latest version's person."""
-    from handover_gym.env import LATEST_VERSION, VERSIONS  # the env uses this module: imported here only
-    from handover_gym.suites import SUITES, load_suite
-
-    pairs = [(version.person_model, obj) for version in VERSIONS.values() for obj in sampler_objects(version.sampler)]
-    latest = VERSIONS[LATEST_VERSION].person_model
-    pairs += [(latest, scenario.object) for name in SUITES for scenario in load_suite(name)]
-    return list(dict.fromkeys(pairs))
-
-
 def write_shipped_grasps(path: Path, worlds: list[tuple[type[Person], ObjectSpec]],
                          params: GraspParams = GraspParams()) -> int:
     """Settle ``GRASPS_PER_OBJECT`` grasps of each world as the env's bank does and write them to
     ``path``; returns the number of worlds."""
-    from handover_gym.session import GraspSession  # the session uses grasp, not this module
-
     keys, rows, unique = [], [], {}  # unique: the grasps' bytes -> (row, states, torques)
     for person_model, obj in worlds:
         session = GraspSession(obj, force_source="oracle", person_model=person_model, grasp_params=params)
@@ -159,9 +145,3 @@ def write_shipped_grasps(path: Path, worlds: list[tuple[type[Person], ObjectSpec
                         torques=np.array([e[2] for e in unique.values()]))
     return len(keys)
 
-
-if __name__ == "__main__":
-    out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).parent / "data" / DATA_FILE
-    count = write_shipped_grasps(out, shipped_worlds())
-    print(f"{out}: {count} worlds x {GRASPS_PER_OBJECT} grasps, {out.stat().st_size} bytes "
-          f"(mujoco {mujoco.__version__}, numpy {np.__version__})")

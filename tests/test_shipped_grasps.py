@@ -14,7 +14,8 @@ from handover_gym.grasp import GraspBank, GraspParams
 from handover_gym.objects import ObjectSpec
 from handover_gym.person import Person, PersonV2
 from handover_gym.session import GraspSession
-from handover_gym.shipped_grasps import GRASPS_PER_OBJECT, grasp_key, shipped, shipped_worlds
+from handover_gym.shipped_grasps import GRASPS_PER_OBJECT, grasp_key, shipped
+from eval.ship_grasps import shipped_worlds
 from test_world_versions import OBSERVATION_ATOL, play
 
 V1_OBJECT = ObjectSpec("prism", 0.045, 0.05, 0.8)  # v1's sampler
