@@ -25,6 +25,7 @@ from handover_gym.session import CONTROLLERS, GraspSession
 # the version table lives in ``versions`` (below the session, which takes its defaults from it);
 # ``env.VERSIONS`` stays importable from here
 from handover_gym.versions import LATEST_VERSION, VERSIONS, world_version  # noqa: F401
+from handover_gym.shipped_grasps import sampler_objects, shipped
 from handover_gym.world import PhysicsInstability
 
 _PLAIN_ACTION_TYPES = (int, np.int64, np.int32)
@@ -116,8 +117,10 @@ class ShadowHandoverEnv(gym.Env):
 
     ## Starting State
 
-    A settled tripod grasp of the scenario's object (drawn from a bank of grasps closed once per
-    process, each with randomised placement, posture and closing forces), the BioTacs tared, the
+    A settled tripod grasp of the scenario's object (drawn from a bank of grasps, each with
+    randomised placement, posture and closing forces: shipped with the package for every object the
+    default samplers and the suites draw, ``shipped_grasps``, else closed once per process at the
+    object's first reset, about 250 ms), the BioTacs tared, the
     effort controller's references captured.  Without ``options["scenario"]`` the scenario is
     drawn from ``scenarios.sample`` with the env's generator.
 
@@ -159,7 +162,7 @@ class ShadowHandoverEnv(gym.Env):
     | ``reward`` | None | ``RewardSpec`` (or dict) |
     | ``patience_s`` | 2.0 | how long a pull waits for the release before it is missed |
     | ``force_limit_N`` | 10.0 | fingertip force beyond which the episode ends as ``over_force`` |
-    | ``grasp_bank_size`` | 4 | settled grasps kept per object (``prefill_grasp_bank`` builds them all) |
+    | ``grasp_bank_size`` | 4 | settled grasps kept per object (the shipped ones first, ``shipped_grasps``) |
     | ``render_mode`` | None | ``rgb_array``, ``depth_array`` or ``human`` (Gymnasium's MuJoCo renderer) |
     | ``width``, ``height`` | 480 | rendered image size in pixels, 1 to ``MAX_RENDER_PIXELS`` |
 
@@ -170,8 +173,9 @@ class ShadowHandoverEnv(gym.Env):
     ``gym.make`` does not wrap this env in Gymnasium's passive env checker (the registration sets
     ``disable_env_checker``): the checker keeps a half-done state after a first ``reset`` that
     raises, so one bad scenario would break every later ``step``.  The tests run Gymnasium's full
-    ``check_env`` instead.  A ``reset`` that raises (a bad scenario or option) leaves the env as it
-    was.
+    ``check_env`` instead, render checks included, on a machine without a display (where an env's
+    ``metadata["render_modes"]`` leaves ``human`` out).  A ``reset`` that raises (a bad scenario or
+    option) leaves the env as it was.
 
     ## Version History
 
@@ -196,6 +200,8 @@ class ShadowHandoverEnv(gym.Env):
     * v0: first release.
     """
 
+    # Every mode the class can render; an instance declares ``human`` only where a display exists
+    # (``__init__``), since Gymnasium's ``check_env`` builds the env in each declared mode.
     metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 25}
 
     def __init__(self, object=None, version: int = LATEST_VERSION, observation: str = "features", window: int = DEFAULT_WINDOW,
@@ -209,8 +215,10 @@ class ShadowHandoverEnv(gym.Env):
             raise ValueError(f"force_source must be one of {FORCE_SOURCES}, got {force_source!r}")
         if observation == "raw" and force_source != "biotac":
             raise ValueError("observation 'raw' needs force_source 'biotac' (the oracle has no electrodes)")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        modes = type(self).metadata["render_modes"]
+        if render_mode is not None and render_mode not in modes:
+            raise ValueError(f"render_mode must be one of {modes} or None, got {render_mode!r}")
+        self.metadata = {**type(self).metadata, "render_modes": [m for m in modes if m != "human" or _has_display()]}
         for key, value in (("width", width), ("height", height)):
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_RENDER_PIXELS:
                 raise ValueError(f"{key} must be an integer in [1, {MAX_RENDER_PIXELS}] pixels, got {value!r}")
@@ -234,7 +242,7 @@ class ShadowHandoverEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, observation_shape(observation, window), np.float32)
         self.action_space = spaces.Discrete(2)
         self.render_mode, self.width, self.height = render_mode, width, height
-        self._bank = GraspBank(grasp_bank_size, objects_kept=OBJECTS_KEPT)
+        self._bank = GraspBank(grasp_bank_size, objects_kept=OBJECTS_KEPT, shipped=shipped())
         self._sessions: LruCache = LruCache(OBJECTS_KEPT)  # ObjectSpec -> GraspSession
         self._session: GraspSession | None = None
         self._tracker: OutcomeTracker | None = None
@@ -324,15 +332,10 @@ class ShadowHandoverEnv(gym.Env):
         return self._validate_action(action)
 
     def prefill_grasp_bank(self) -> int:
-        """Close the bank's grasps of every object the sampler can draw (or of ``object``), so
-        that no later reset pays for it (about 35 ms per grasp; 54 objects x 4 grasps by default).
-        Returns the number of objects."""
-        if self.object_spec is not None:
-            objects = [self.object_spec]
-        else:
-            r = self.sampler
-            objects = [ObjectSpec(shape, size, mass, friction) for shape in r.shapes for size in r.sizes_m
-                       for mass in r.masses_kg for friction in r.frictions]
+        """Fill the bank with the grasps of every object the sampler can draw (or of ``object``),
+        so that no later reset pays for them: the shipped ones (``shipped_grasps``) are read, the
+        others closed (about 60 ms per grasp).  Returns the number of objects."""
+        objects = [self.object_spec] if self.object_spec is not None else sampler_objects(self.sampler)
         for obj in objects:
             session = self._session_for(obj)
             self._bank.draw(session.world, session.servo, np.random.default_rng(0))
