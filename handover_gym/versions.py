@@ -3,7 +3,8 @@
 ``ShadowHandover-vN`` is ``ShadowHandoverEnv(version=N)``; a ``GraspSession`` built without a
 person model or a force source takes its version's (default: the latest), so every experiment that
 builds a session itself (the holding table, the sensor report, the bench) runs the env's world.  A
-version, once released, is never changed (a test pins v1 episodes bit for bit).
+version, once released, is never changed (``tests/test_world_versions.py`` pins v1's episodes
+within a tolerance that carries across machines, and bit for bit within one machine).
 """
 
 from __future__ import annotations
