@@ -173,7 +173,8 @@ def _record(args: argparse.Namespace) -> dict:
     from eval.recording import record_command
 
     return record_command(args.out, suite=args.suite, episodes=args.episodes, seed=args.seed, stride=args.stride,
-                          first=args.first, labels=not args.no_labels)
+                          first=args.first, labels=not args.no_labels, workers=args.workers,
+                          snapshots=not args.no_snapshots, progress=True)
 
 
 def _replay_check(args: argparse.Namespace) -> dict:
@@ -237,6 +238,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--first", type=int, default=None, help="with --suite: only its first N episodes")
     rec.add_argument("--stride", type=int, default=20, help="steps between snapshots (default 20)")
     rec.add_argument("--no-labels", action="store_true", help="skip the release labels (replay.label)")
+    rec.add_argument("--no-snapshots", action="store_true", help="drop the snapshots once labelled (a training "
+                     "set: observations and labels, about a third of the size; no release can be replayed)")
+    rec.add_argument("--workers", type=int, default=1, help="recording processes (default 1; capped at the cores)")
     rec.add_argument("--out", type=Path, required=True, help="the recording file (.pkl)")
     rec.set_defaults(run=_record)
     chk = sub.add_parser("replay-check", help="release labels against full plays on sampled (episode, step) pairs")
@@ -283,7 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     from train.train import add_arguments
 
     train = sub.add_parser("train", help="train a learned agent (ppo, dqn, recurrent-ppo) or the classifier")
-    add_arguments(train, algos=("ppo", "dqn", "recurrent-ppo", "classifier"))
+    add_arguments(train, algos=("ppo", "dqn", "qr-dqn", "recurrent-ppo", "classifier"))
     train.set_defaults(run=_train)
     cmp = sub.add_parser("compare", help="learned agents and baselines on the held-out suites, paired")
     cmp.add_argument("--out", type=Path, required=True, help="output directory (resumable)")

@@ -347,19 +347,69 @@ def _without_cache(episode: RecordedEpisode) -> RecordedEpisode:
     return copy
 
 
+EPISODES_PER_TASK = 4  # a worker's task: a few episodes, so that long and short ones balance out
+
+
+class _Recorder:
+    """A recording worker's runner (``record`` with workers): its recording env; plays a task
+    ``[(index, scenario, seed)]`` into its recorded (and labelled) episodes."""
+
+    def __init__(self, kwargs: dict, stride: int, with_labels: bool, keep_snapshots: bool):
+        self.env, self.stride = recording_env(kwargs), stride
+        self.with_labels, self.keep_snapshots = with_labels, keep_snapshots
+
+    def __call__(self, task: list[tuple[int, Scenario | None, int]]) -> list[RecordedEpisode]:
+        episodes = []
+        for index, scenario, seed in task:
+            episode = record_episode(self.env, scenario, seed, index, self.stride)
+            if self.with_labels:
+                label(self.env, episode)
+            if not self.keep_snapshots:
+                episode.snapshots = {}
+            episodes.append(_without_cache(episode))
+        return episodes
+
+    def close(self) -> None:
+        self.env.close()
+
+
 def record(scenarios: list[Scenario | None], seeds: list[int], env_kwargs: dict | None = None,
-           stride: int = DEFAULT_STRIDE, with_labels: bool = True, indices: list[int] | None = None) -> Dataset:
+           stride: int = DEFAULT_STRIDE, with_labels: bool = True, indices: list[int] | None = None,
+           workers: int = 1, keep_snapshots: bool = True, progress=None) -> Dataset:
     """Record (and label, unless ``with_labels`` is False) each scenario with its seed (a
-    scenario None: drawn by the env at reset, ``record_episode``)."""
+    scenario None: drawn by the env at reset, ``record_episode``), in this process or on
+    ``workers`` processes (``worker_pool.WorkerPool``: the same episodes, each depends only on its
+    scenario and seed).  ``keep_snapshots`` False drops the snapshots once the labels are found:
+    a training set needs only the observations and labels, at about a third of the size.
+    ``progress(done, total)`` is called as episodes finish."""
     if len(scenarios) != len(seeds):
         raise ValueError(f"one seed per scenario: {len(scenarios)} scenarios, {len(seeds)} seeds")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     kwargs = physics_kwargs(env_kwargs or {})
-    env = recording_env(kwargs)
-    episodes = []
-    for k, (scenario, seed) in enumerate(zip(scenarios, seeds)):
-        episode = record_episode(env, scenario, seed, k if indices is None else indices[k], stride)
-        if with_labels:
-            label(env, episode)
-        episodes.append(episode)
-    env.close()
-    return Dataset(kwargs, stride, episodes)
+    items = [(k if indices is None else indices[k], scenario, seed) for k, (scenario, seed) in enumerate(zip(scenarios, seeds))]
+    tasks = [items[k:k + EPISODES_PER_TASK] for k in range(0, len(items), EPISODES_PER_TASK)]
+    done: dict[int, list[RecordedEpisode]] = {}
+
+    def finished(task: int, episodes: list[RecordedEpisode]) -> None:
+        done[task] = episodes
+        if progress is not None:
+            progress(sum(len(e) for e in done.values()), len(items))
+
+    if workers == 1:
+        recorder = _Recorder(kwargs, stride, with_labels, keep_snapshots)
+        try:
+            for task, items_of_task in enumerate(tasks):
+                finished(task, recorder(items_of_task))
+        finally:
+            recorder.close()
+    else:
+        from handover_gym.worker_pool import WorkerPool
+
+        pool = WorkerPool(_Recorder, (kwargs, stride, with_labels, keep_snapshots), min(workers, len(tasks)),
+                          what="recording pool")
+        try:
+            pool.map(tasks, finished)
+        finally:
+            pool.close()
+    return Dataset(kwargs, stride, [e for task in range(len(tasks)) for e in done[task]])

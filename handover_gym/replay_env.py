@@ -152,6 +152,8 @@ class ReplayVectorEnv:
     ``step`` returns (observations, rewards, terminated, truncated, final observations of the
     envs that ended)."""
 
+    render_mode = None  # nothing to render: no physics runs
+
     def __init__(self, dataset: Dataset | str | Path, num_envs: int, observation: str = "features",
                  window: int = DEFAULT_WINDOW, seed: int | None = None):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
@@ -170,9 +172,22 @@ class ReplayVectorEnv:
         self._label_start = np.concatenate([[0], np.cumsum(self.steps)[:-1]])
         self._end_reward = np.array([e.end_reward for e in episodes])
         self._end_truncated = np.array([e.end_status == TRUNCATED for e in episodes])
+        self._can_carry = np.concatenate([e.receiver_can_carry for e in episodes])  # per observation, as _obs
+        self._pull = np.concatenate([e.pull_in_progress for e in episodes])
         self._rng = np.random.default_rng(seed)
         self.episode = np.zeros(num_envs, np.int64)
         self.k = np.zeros(num_envs, np.int64)
+
+    def release_reward(self, episode: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """The exact label's reward: what a release at step ``k`` (< the episode's steps) of each
+        ``episode`` earns (training's shaping potential, ``train.replay_vec_env``)."""
+        return self._release_reward[self._label_start[episode] + k]
+
+    def ground_truth(self, episode: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(receiver_can_carry, pull_in_progress)`` of observation ``k`` of each ``episode``: the
+        recorded ``info`` (privileged: for training's critic and the ablation's potential only)."""
+        rows = self._obs_start[episode] + k
+        return self._can_carry[rows], self._pull[rows]
 
     def reset(self, seed: int | None = None) -> np.ndarray:
         if seed is not None:

@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
+from handover_gym.objects import ObjectSpec
 from handover_gym.scenarios import PerturbationEvent
+from handover_gym.session import GraspSession
 from handover_gym.person import GRIP_DEMAND_FRACTION, Person
 from handover_gym.world import PhysicsInstability
 
@@ -12,15 +14,20 @@ def _person_force_N(world):
     return np.linalg.norm(world.data.actuator_force[world.person_actuator_id])
 
 
-def test_pull_grips_the_object_and_pulls_harder_when_not_released(cube_session):
+@pytest.mark.parametrize("version", [1, 2])
+def test_pull_grips_the_object_and_pulls_harder_when_not_released(version):
     pull = PerturbationEvent("pull", start=0.2, duration=0.5, magnitude=4.0, lead=0.0, grip_capacity=20.0)
+    cube_session = GraspSession(ObjectSpec(shape="cube"), version=version)
     cube_session.reset(np.random.default_rng(0), [pull])
     world = cube_session.world
     cube_session.run(0.1)
     assert world.data.eq_active[world.person_grip_eq_id] == 0
     cube_session.run(0.6)  # t = 0.7 s: end of the ramp
     assert world.data.eq_active[world.person_grip_eq_id] == 1
-    assert 1.0 < _person_force_N(world) <= 4.0 + 1e-9  # the compliant fingers yield a little
+    if version == 1:  # a spring toward a set-point: the compliant fingers yield a little
+        assert 1.0 < _person_force_N(world) <= 4.0 + 1e-9
+    else:  # the v2 arm regulates the force it applies (PersonV2): the magnitude, within 1 %
+        assert _person_force_N(world) == pytest.approx(4.0, rel=0.01)
     # a tug of war: nobody releases, the person pulls harder (never beyond what the grip holds:
     # 0.9 x 20 N / sqrt 3 per axis) and the fingers are drawn out with the object until it slips
     peak = 0.0

@@ -31,8 +31,9 @@ import torch
 from handover_gym.observations import FEATURES_DIM
 from handover_gym.run_files import file_sha256
 
-AGENTS = ("ppo", "dqn", "recurrent-ppo", "classifier")
-SB3_ALGOS = ("ppo", "dqn", "recurrent-ppo")
+AGENTS = ("ppo", "dqn", "qr-dqn", "recurrent-ppo", "classifier")
+SB3_ALGOS = ("ppo", "dqn", "qr-dqn", "recurrent-ppo")
+OFF_POLICY = ("dqn", "qr-dqn")  # a replay buffer beside each checkpoint; a Q-value head
 ACTION_SPACE = gym.spaces.Discrete(2)  # ShadowHandoverEnv: 0 hold, 1 release
 
 
@@ -46,6 +47,10 @@ def algo_class(algo: str):
         from stable_baselines3 import DQN
 
         return DQN
+    if algo == "qr-dqn":
+        from sb3_contrib import QRDQN
+
+        return QRDQN
     if algo == "recurrent-ppo":
         from sb3_contrib import RecurrentPPO
 
@@ -77,6 +82,7 @@ class AgentPolicy:
         self.frames = width // FEATURES_DIM if len(model.observation_space.shape) == 1 else 1
         self.input_shape = (width,) if self.asymmetric else model.observation_space.shape
         self.recurrent = hasattr(policy, "lstm_actor")
+        self.value_based = hasattr(policy, "q_net") or hasattr(policy, "quantile_net")
         policy.set_training_mode(False)
         self.reset()
 
@@ -121,16 +127,19 @@ class AgentPolicy:
             self.episode_start = np.zeros((1,), dtype=bool)
             return float(distribution.distribution.probs[0, 1])
         scores = self._scores(x)[0]
-        if hasattr(policy, "q_net"):
+        if self.value_based:
             return float(scores[1] - scores[0])
         return float(torch.softmax(scores, 0)[1])
 
     def _scores(self, observation: torch.Tensor) -> torch.Tensor:
-        """PPO's action logits or DQN's Q-values of a batch of observations."""
+        """PPO's action logits, DQN's Q-values or QR-DQN's mean quantiles (its Q-values) of a batch
+        of observations."""
         policy = self.model.policy
         with torch.no_grad():
             if hasattr(policy, "q_net"):
                 return policy.q_net(observation)
+            if hasattr(policy, "quantile_net"):
+                return policy.quantile_net(observation).mean(dim=1)
             if self.asymmetric:
                 return policy.action_logits(observation)
             features = policy.extract_features(observation, policy.pi_features_extractor)

@@ -20,7 +20,7 @@ import zipfile
 from pathlib import Path
 
 from handover_gym.run_files import write_atomically_with
-from train.agents import checked_model_data, save_exclusions
+from train.agents import OFF_POLICY, checked_model_data, save_exclusions
 
 CHECKPOINTS = "checkpoints"
 _MODEL_NAME = re.compile(r"model_(\d+)_steps\.zip")
@@ -43,7 +43,7 @@ def save_checkpoint(model, algo: str, out: Path) -> Path:
     folder = out / CHECKPOINTS
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"model_{model.num_timesteps}_steps.zip"
-    if algo == "dqn":
+    if algo in OFF_POLICY:
         write_atomically_with(buffer_path(path), model.save_replay_buffer)
     save_model(model, path)
     for old in folder.iterdir():
@@ -53,7 +53,7 @@ def save_checkpoint(model, algo: str, out: Path) -> Path:
 
 
 def _is_complete(checkpoint: Path, algo: str) -> bool:
-    return zipfile.is_zipfile(checkpoint) and (algo != "dqn" or buffer_path(checkpoint).is_file())
+    return zipfile.is_zipfile(checkpoint) and (algo not in OFF_POLICY or buffer_path(checkpoint).is_file())
 
 
 def latest_checkpoint(out: Path, algo: str) -> Path | None:

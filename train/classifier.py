@@ -75,6 +75,27 @@ class FrameStack:
         return self.buffer.copy()
 
 
+def stacked_frames(observations: np.ndarray, frames: int) -> np.ndarray:
+    """``FrameStack``'s output at every row of an episode's observations at once: (T, frames x
+    width), row k the last ``frames`` observations up to k, oldest first, zeros before the first."""
+    steps, width = observations.shape
+    stacked = np.zeros((steps, frames, width), np.float32)
+    for slot in range(frames):  # slot frames - 1 holds the newest
+        lag = frames - 1 - slot
+        stacked[lag:, slot] = observations[:steps - lag]
+    return stacked.reshape(steps, frames * width)
+
+
+def recorded_data(episodes: list[RecordedEpisode], frames: int = FRAMES) -> tuple[np.ndarray, np.ndarray]:
+    """(inputs, labels) of recorded episodes (issue 27): every step's stacked ``features``
+    observation, labelled by its exact label -- does a release on it hand over
+    (``replay.label``: played branches, latency aside) -- where ``collect`` labels by
+    ``release_is_right`` of the next step."""
+    inputs = [stacked_frames(e.observations()[:e.steps], frames) for e in episodes]
+    labels = [e.labels.handover.astype(np.float32) for e in episodes]
+    return np.concatenate(inputs), np.concatenate(labels)
+
+
 def collect(episodes: int, frames: int = FRAMES) -> tuple[np.ndarray, np.ndarray]:
     """(inputs (n, frames x 31), labels (n,)) from never-release rollouts of the training distribution."""
     env = ShadowHandoverEnv()
@@ -291,17 +312,52 @@ def choose_rule(policy: ClassifierPolicy, validation_episodes: int) -> dict:
             "validation": {f"{t}x{c}": score for (t, c), score in scores.items()}}
 
 
-def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: int = 100, seed: int = 0) -> dict:
-    """Collect, fit, choose the rule on validation, save ``out/classifier.pt`` (+ ``.json``)."""
+def choose_rule_by_labels(policy: ClassifierPolicy, validation: list[RecordedEpisode]) -> dict:
+    """``choose_rule`` on a recording of the validation suite (``train.replay_selection.load_validation``):
+    each rule's release read from the episodes' exact labels instead of played branches."""
+    from train.replay_selection import labelled_status
+
+    probabilities = [score_trace(episode, policy.reset, policy.probability) for episode in validation]
+    scores = {}
+    for rule in [(t, c) for t in THRESHOLDS for c in CONFIRMS]:
+        played = [labelled_status(e, first_release(trace, *rule)) for e, trace in zip(validation, probabilities)]
+        summary = summarize(played)
+        scores[rule] = {"success_rate": summary["success_rate"],
+                        "false_release_rate": summary["statuses"].get("false_release", 0) / len(played),
+                        "statuses": summary["statuses"]}
+    policy.threshold, policy.confirm = best_rule(scores)
+    return {"validation_episodes": len(validation), "selection": "labels",
+            "validation": {f"{t}x{c}": score for (t, c), score in scores.items()}}
+
+
+def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: int = 100, seed: int = 0,
+                     dataset: list[Path | str] | None = None, validation_dataset: Path | str | None = None) -> dict:
+    """Collect (or read the recorded training set ``dataset``, its first ``episodes``, exact
+    labels), fit, choose the rule on validation (by branches, or from the labels of the
+    recorded ``validation_dataset``), save ``out/classifier.pt`` (+ ``.json``)."""
     import torch
 
     torch.set_num_threads(1)
     started = time.perf_counter()
-    inputs, labels = collect(episodes)
+    if dataset is None:
+        inputs, labels = collect(episodes)
+    else:
+        recorded = [e for file in dataset for e in replay.Dataset.load(file).episodes]
+        if episodes > len(recorded):
+            raise ValueError(f"episodes: {episodes} asked, the recordings hold {len(recorded)}")
+        inputs, labels = recorded_data(recorded[:episodes])
     net, mean, std = fit(inputs, labels, seed)
     policy = ClassifierPolicy(net, mean, std, FRAMES, THRESHOLDS[0])
+    if validation_dataset is None:
+        rule = choose_rule(policy, validation_episodes)
+    else:
+        from train.replay_selection import load_validation
+
+        rule = choose_rule_by_labels(policy, load_validation(validation_dataset, validation_episodes))
+    source = {"data": "recorded, exact labels", "dataset": [str(f) for f in dataset]} if dataset else \
+        {"data": "rollouts, receiver_can_carry"}
     extra = {"samples": int(len(labels)), "positive_fraction": float(labels.mean()), "episodes": episodes,
-             "seed": seed, **choose_rule(policy, validation_episodes), "wall_s": time.perf_counter() - started}
+             "seed": seed, **source, **rule, "wall_s": time.perf_counter() - started}
     policy.save(Path(out) / "classifier.pt", extra)
     return {"threshold": policy.threshold, "confirm": policy.confirm, **extra}
 
@@ -329,11 +385,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--reselect", type=Path, default=None,
                         help="a trained classifier.pt: keep its network, choose its rule anew on validation")
+    parser.add_argument("--dataset", type=Path, action="append", default=None,
+                        help="a recorded training set (handover record --episodes N --no-snapshots; repeatable): "
+                        "its first --episodes episodes with exact labels, instead of rollouts")
+    parser.add_argument("--validation-dataset", type=Path, default=None,
+                        help="a recording of the validation suite: the rule chosen from its labels")
     args = parser.parse_args(argv)
     if args.reselect:
         result = reselect(args.reselect, args.out, args.validation_episodes)
     else:
-        result = train_classifier(args.out, args.episodes, args.validation_episodes, args.seed)
+        result = train_classifier(args.out, args.episodes, args.validation_episodes, args.seed, args.dataset,
+                                  args.validation_dataset)
     print(json.dumps(result, indent=2))
     return 0
 

@@ -34,7 +34,8 @@ from train.agents import SB3_ALGOS, algo_class
 from train.episodes import validation_scenarios
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
-CONFIG_FILES = {"ppo": "ppo.yml", "dqn": "dqn.yml", "recurrent-ppo": "recurrent_ppo.yml"}
+# QR-DQN was first trained on recordings (issue 27): its only config is the replay one
+CONFIG_FILES = {"ppo": "ppo.yml", "dqn": "dqn.yml", "qr-dqn": "replay/qrdqn.yml", "recurrent-ppo": "recurrent_ppo.yml"}
 TRAIN_SECTION = "handover_train"
 # rl-zoo3 keys this script applies itself; every other key of the env's entry goes to the algorithm
 ZOO_KEYS = ("policy", "n_envs", "n_timesteps", "env_wrapper", "env_kwargs", "frame_stack", "policy_kwargs")
@@ -54,8 +55,17 @@ TRAIN_DEFAULTS = {
     "normalize": False,  # standardise the observation by frozen statistics shipped in the agent (train.normalize)
     "normalize_episodes": 20,  # never-release rollouts the statistics are computed from (train.normalize.STAT_EPISODES)
     "asymmetric_critic": False,  # PPO: the critic also sees privileged state, the actor does not (train.critic)
+    # training on recordings (issue 27; train.train, "Training on recordings"): the training set's
+    # files (handover record --episodes N --no-snapshots), the recorded validation suite (handover
+    # record --suite validation), the shaping's potential (train.replay_vec_env.SHAPINGS), and how
+    # many of the training set's episodes to use (None: all; the dataset-size ablation)
+    "replay_dataset": None,
+    "validation_dataset": None,
+    "replay_shaping": "exact",
+    "replay_episodes": None,
 }
 EXPLORATIONS = ("epsilon", "release-time")
+SHAPINGS = ("exact", "receiver-can-carry", "none")  # train.replay_vec_env's (not imported: it needs SB3's VecEnv)
 
 
 def _is_int(value) -> bool:
@@ -88,6 +98,12 @@ CHECKS = {
     "normalize": (lambda v: isinstance(v, bool), "true or false"),
     "normalize_episodes": (_positive_int, "an integer >= 1 (never-release rollouts)"),
     "asymmetric_critic": (lambda v: isinstance(v, bool), "true or false"),
+    "replay_dataset": (lambda v: v is None or (isinstance(v, str) and v) or
+                       (isinstance(v, list) and v and all(isinstance(f, str) and f for f in v)),
+                       "null, a recording's path or a non-empty list of them"),
+    "validation_dataset": (lambda v: v is None or (isinstance(v, str) and v), "null or a recording's path"),
+    "replay_shaping": (lambda v: v in SHAPINGS, f"one of {SHAPINGS}"),
+    "replay_episodes": (_positive_int_or_null, "an integer >= 1 or null (all)"),
 }
 
 
@@ -208,9 +224,16 @@ def load_config(algo: str, path: Path | None = None) -> tuple[dict, dict]:
     entry = _mapping(data[ENV_ID], f"{path}: {ENV_ID}", "rl-zoo3's keys and the algorithm's arguments")
     section = _mapping(data.get(TRAIN_SECTION, {}), f"{path}: {TRAIN_SECTION}", f"{list(TRAIN_DEFAULTS)}")
     settings = _check_settings(section, f"{path}: {TRAIN_SECTION}")
-    if settings["exploration"] != "epsilon" and algo != "dqn":
-        raise ValueError(f"{path}: {TRAIN_SECTION}.exploration {settings['exploration']!r} is for dqn only, "
+    if settings["exploration"] != "epsilon" and algo not in ("dqn", "qr-dqn"):
+        raise ValueError(f"{path}: {TRAIN_SECTION}.exploration {settings['exploration']!r} is for dqn and qr-dqn only, "
                          f"got algo {algo!r}")
+    if settings["replay_dataset"] is not None:
+        if settings["validation_dataset"] is None:
+            raise ValueError(f"{path}: {TRAIN_SECTION}.validation_dataset must be a recording of the validation "
+                             "suite (handover record --suite validation) when replay_dataset is given")
+        if entry.get("env_wrapper"):
+            raise ValueError(f"{path}: {ENV_ID}.env_wrapper must be absent with {TRAIN_SECTION}.replay_dataset: a "
+                             "replayed episode ends at its release and is shaped by replay_shaping")
     if settings["asymmetric_critic"] and algo != "ppo":
         raise ValueError(f"{path}: {TRAIN_SECTION}.asymmetric_critic is for ppo only, got algo {algo!r}")
     return _check_hyperparams(algo, entry, f"{path}: {ENV_ID}"), settings

@@ -38,8 +38,9 @@ from train.agents import SB3_ALGOS, AgentPolicy, checked_model_data, decision_pa
 from train.classifier import first_release, replay_rules, score_trace
 from train.episodes import recorded_validation, validation_scenarios
 
-ARGMAX = {"ppo": 0.5, "recurrent-ppo": 0.5, "dqn": 0.0}  # argmax releases when pi > 1/2, or Q-gap > 0
-RULES = {"ppo": "pi(release) > tau", "recurrent-ppo": "pi(release) > tau", "dqn": "Q(release) - Q(hold) > kappa"}
+ARGMAX = {"ppo": 0.5, "recurrent-ppo": 0.5, "dqn": 0.0, "qr-dqn": 0.0}  # argmax: pi > 1/2, or Q-gap > 0
+RULES = {"ppo": "pi(release) > tau", "recurrent-ppo": "pi(release) > tau", "dqn": "Q(release) - Q(hold) > kappa",
+         "qr-dqn": "Q(release) - Q(hold) > kappa (Q: the mean of the quantiles)"}
 QUANTILES = np.linspace(0.05, 0.95, 10)  # ten candidates: ~10 replays per episode on top of the rollout
 DEFAULT_EPISODES = 200  # the issue's selection slice: standard error of a success rate ~0.03
 
@@ -76,13 +77,21 @@ def choose_threshold(algo: str, agent: Path | str, episodes: int = DEFAULT_EPISO
     traces = [score_trace(episode, policy.reset, policy.release_score) for episode in recorded]
     thresholds = candidates(algo, traces)
     scores = replay_rules(env, recorded, traces, thresholds, lambda trace, t: first_release(trace, t, 1))
-    best = best_threshold(scores)
     if file_sha256(agent) != model_sha256:
         raise ValueError(f"{agent} was replaced while its threshold was chosen; choose it again")
+    return write_decision(algo, agent, model_sha256, episodes, scores, time.perf_counter() - started)
+
+
+def write_decision(algo: str, agent: Path | str, model_sha256: str, episodes: int, scores: dict[float, dict],
+                   wall_s: float, selection: str = "branches") -> dict:
+    """Write ``agent``'s decision file for the candidates' validation ``scores`` (its threshold:
+    ``best_threshold``), atomically; returns what it holds.  ``selection`` says how the statuses
+    were found: played ``branches``, or the recording's exact ``labels`` (``train.replay_selection``)."""
+    best = best_threshold(scores)
     decision = {"algo": algo, "rule": RULES[algo], "threshold": best, "model_sha256": model_sha256,
-                "validation_episodes": episodes,
+                "validation_episodes": episodes, "selection": selection,
                 "validation": scores[best], "argmax": {"threshold": ARGMAX[algo], **scores[ARGMAX[algo]]},
-                "candidates": {str(t): scores[t] for t in thresholds}, "wall_s": time.perf_counter() - started}
+                "candidates": {str(t): scores[t] for t in sorted(scores)}, "wall_s": wall_s}
     write_atomically(decision_path(agent), (json.dumps(decision, indent=1) + "\n").encode())
     return decision
 

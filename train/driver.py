@@ -5,6 +5,8 @@
     python -m train.driver export --out runs/i19 --algos ppo,dqn,recurrent-ppo [--agents-dir train/agents]
     python -m train.driver report --out runs/i19 --reference gmm-bayes=0.40 --reference never=0.27 ...
     python -m train.driver ablation --algo dqn --seed 0 --steps 500000 --out runs/i19-ablation --background
+    python -m train.driver train --configs replay --algos ppo,dqn,qr-dqn,recurrent-ppo --seeds 0,1,2,3,4 \
+        --steps 1000000 --out runs/replay --background     # on recordings (issue 27; train/configs/replay/)
 
 * ``train``: every (algorithm, seed) one after the other (one run at a time: each run's vector env
   and validation pool use the cores) into ``OUT/<algo>/seed-S`` with ``train.train.train`` and the
@@ -17,6 +19,10 @@
   figures to ``OUT/sessions.jsonl``: wall time, env steps/s and the shares of its time in
   rollouts, learner and evaluation (taken from the run's ``train.json``, so a kill between the
   two is made good on the next start).
+* ``--configs replay`` (``train``, ``ablation``): the configs of training on recordings
+  (``REPLAY_CONFIGS``; their ablation removes ``REPLAY_ABLATIONS``' items); their runs write the
+  decision file with ``best.zip`` at each selection (``train.replay_selection``), so ``decide``
+  finds them current.
 * ``decide``: each run's ``best.zip`` gets its decision threshold chosen on validation
   (``train.decision``), holding the run's lock; skipped where its decision file records this
   zip's SHA-256, chosen again where it is missing, unreadable, or records another zip's.
@@ -84,12 +90,36 @@ def _without_exploration(env: dict, settings: dict, algo: str) -> None:  # item 
 ABLATIONS = {"full": None, "no-objective": _without_objective, "no-shaping": _without_shaping,
              "no-exploration": _without_exploration}
 
+# training on recordings (issue 27, train/configs/replay/): the four algorithms, and the items its
+# ablation removes one at a time (one seed each; the decision rule is the full run's argmax)
+REPLAY_CONFIGS = {"ppo": CONFIG_DIR / "replay" / "ppo.yml", "dqn": CONFIG_DIR / "replay" / "dqn.yml",
+                  "qr-dqn": CONFIG_DIR / "replay" / "qrdqn.yml",
+                  "recurrent-ppo": CONFIG_DIR / "replay" / "recurrent_ppo.yml"}
 
-def _algos(text: str) -> list[str]:
+
+def _setting(key: str, value):
+    def change(env: dict, settings: dict, algo: str) -> None:
+        settings[key] = value
+    return change
+
+
+REPLAY_ABLATIONS = {"full": None, "no-shaping": _setting("replay_shaping", "none"),
+                    "receiver-can-carry-label": _setting("replay_shaping", "receiver-can-carry"),
+                    "no-asymmetric-critic": _setting("asymmetric_critic", False),
+                    "no-normalisation": _setting("normalize", False),
+                    "500-episodes": _setting("replay_episodes", 500)}
+CONFIG_SETS = {"real": (CONFIGS, ABLATIONS), "replay": (REPLAY_CONFIGS, REPLAY_ABLATIONS)}
+
+
+def _algos(text: str, configs: str | None = None) -> list[str]:
+    """The algorithm names of ``text``: of ``SB3_ALGOS``, or of those the config set ``configs``
+    trains (``CONFIG_SETS``)."""
+    known = SB3_ALGOS if configs is None else tuple(CONFIG_SETS[configs][0])
     algos = [a for a in text.split(",") if a]
-    bad = sorted(set(algos) - set(SB3_ALGOS))
+    bad = sorted(set(algos) - set(known))
     if bad or not algos:
-        raise ValueError(f"algos must be comma-separated names of {SB3_ALGOS}, got {text!r}")
+        raise ValueError(f"algos must be comma-separated names of {known}"
+                         f"{'' if configs is None else f' (--configs {configs})'}, got {text!r}")
     return algos
 
 
@@ -254,11 +284,13 @@ def report(out: Path, references: dict[str, float]) -> dict:
     return result
 
 
-def ablation_configs(algo: str, out: Path) -> dict[str, Path]:
-    """``{variant: config path}``: the algorithm's config, and each ``ABLATIONS`` item removed."""
+def ablation_configs(algo: str, out: Path, config_set: str = "real") -> dict[str, Path]:
+    """``{variant: config path}``: the algorithm's config, and each of the set's ablation items
+    (``CONFIG_SETS``: ``ABLATIONS``, ``REPLAY_ABLATIONS``) removed."""
+    base, items = CONFIG_SETS[config_set]
     configs = {}
-    for variant, remove in ABLATIONS.items():
-        data = yaml.safe_load(CONFIGS[algo].read_text())
+    for variant, remove in items.items():
+        data = yaml.safe_load(base[algo].read_text())
         if remove is not None:
             remove(data[ENV_ID], data.setdefault(TRAIN_SECTION, {}), algo)
         path = out / "configs" / f"{variant}.yml"
@@ -268,10 +300,10 @@ def ablation_configs(algo: str, out: Path) -> dict[str, Path]:
     return configs
 
 
-def ablation(algo: str, seed: int, steps: int, out: Path, episodes: int) -> dict:
+def ablation(algo: str, seed: int, steps: int, out: Path, episodes: int, config_set: str = "real") -> dict:
     """Train and decide every variant (``OUT/<variant>/<algo>/seed-S``); ``OUT/ablation.md`` / ``.json``."""
     rows = {}
-    for variant, config in ablation_configs(algo, out).items():
+    for variant, config in ablation_configs(algo, out, config_set).items():
         root = out / variant
         run = root / algo / f"seed-{seed}"
         root.mkdir(parents=True, exist_ok=True)
@@ -366,6 +398,8 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--out", type=Path, required=True)
         p.add_argument("--background", action="store_true", help="detach; log in OUT/driver.log")
         p.add_argument("--algos" if name == "train" else "--algo", required=True)
+        p.add_argument("--configs", choices=tuple(CONFIG_SETS), default="real",
+                       help="the real env's configs (train/configs/) or training on recordings' (train/configs/replay/)")
         if name == "ablation":
             p.add_argument("--episodes", type=int, default=200, help="validation episodes of each threshold choice")
     p = sub.add_parser("decide")
@@ -382,10 +416,10 @@ def main(argv: list[str] | None = None) -> int:
     args.out = args.out.resolve()  # once: the background driver and this one name the same folder
     try:
         if args.command == "train":  # checked before a background start, so that a bad value fails here
-            _algos(args.algos)
+            _algos(args.algos, args.configs)
             parse_seeds(args.seeds)
         elif args.command == "ablation":
-            _algos(args.algo)
+            _algos(args.algo, args.configs)
             _one_seed(args.seed)
         elif args.command == "report":
             _references(args.reference)
@@ -400,11 +434,13 @@ def main(argv: list[str] | None = None) -> int:
             args.out.mkdir(parents=True, exist_ok=True)
             with run_lock(args.out):  # one driver per OUT
                 if args.command == "train":
-                    algos, seeds = _algos(args.algos), parse_seeds(args.seeds)
-                    result = train_runs(args.out, [(a, s, args.out / a / f"seed-{s}", CONFIGS[a])
+                    algos, seeds = _algos(args.algos, args.configs), parse_seeds(args.seeds)
+                    configs = CONFIG_SETS[args.configs][0]
+                    result = train_runs(args.out, [(a, s, args.out / a / f"seed-{s}", configs[a])
                                                    for a in algos for s in seeds], args.steps)
                 else:
-                    result = ablation(_algos(args.algo)[0], _one_seed(args.seed), args.steps, args.out, args.episodes)
+                    result = ablation(_algos(args.algo, args.configs)[0], _one_seed(args.seed), args.steps, args.out,
+                                      args.episodes, args.configs)
         elif args.command == "decide":
             result = decide(args.out, args.episodes)
         elif args.command == "export":

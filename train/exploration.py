@@ -1,4 +1,4 @@
-"""Release-time exploration for DQN: each training episode draws the step at which it tries a release.
+"""Release-time exploration for DQN and QR-DQN: each training episode draws the step at which it tries a release.
 
 The release is irreversible, so exploring it is an optimal-stopping problem.  SB3's epsilon-greedy
 releases with p = eps/2 at every step: the release time is then geometric, nearly all exploratory
@@ -18,13 +18,14 @@ counted per env and reset when SB3 stores an episode's last transition.
 from __future__ import annotations
 
 import numpy as np
+from sb3_contrib import QRDQN
 from stable_baselines3 import DQN
 
 RELEASE = 1
 
 
-class ReleaseTimeDQN(DQN):
-    """DQN whose behaviour policy is greedy but for one release per episode at a uniform step."""
+class ReleaseTimeExploration:
+    """A Q-learner (DQN, QR-DQN) whose behaviour policy is greedy but for one release per episode at a uniform step."""
 
     def __init__(self, *args, release_time_max_step: int = 800, **kwargs):
         if int(release_time_max_step) < 1:
@@ -52,3 +53,11 @@ class ReleaseTimeDQN(DQN):
         finished = np.flatnonzero(dones)
         self._episode_step[finished] = 0
         self._release_step[finished] = self._draw_release_steps(len(finished))
+
+
+class ReleaseTimeDQN(ReleaseTimeExploration, DQN):
+    """DQN with release-time exploration."""
+
+
+class ReleaseTimeQRDQN(ReleaseTimeExploration, QRDQN):
+    """QR-DQN (sb3-contrib) with release-time exploration."""

@@ -61,6 +61,17 @@ train.json          the config, the seed, the steps, wall time, training env ste
   the observation only (``train.critic``); DQN's release-time draws over the whole episode with
   8-step returns; the decision threshold is chosen afterwards on validation (``train.decision``);
   ``train.driver`` runs the seeds x algorithms budget, the report and the ablation.
+* **Training on recordings** (issue 27; ``handover_train.replay_dataset``, the configs in
+  ``train/configs/replay/``): until a policy releases, its episode is the never-release rollout,
+  so a recorded training set (``handover record --episodes N --no-snapshots``: observations and
+  exact labels) is the whole training problem.  The env is ``train.replay_vec_env.ReplaySB3VecEnv``
+  (one numpy program, no physics, the episode ends at the release with its exact outcome, so no
+  ``CollapseAfterRelease``); the shaping's potential is the exact label (``replay_shaping: exact``:
+  what a release now earns, latency included); the asymmetric critic's columns come from the
+  recording; the normalisation from the training set's first episodes.  Every evaluation is the
+  *decided* score on the recorded ``validation`` suite (``train.replay_selection``: the threshold
+  chosen there from the labels, no physics), and the best one's checkpoint is kept as ``best.zip``
+  with its decision file.  ``train.json`` adds the training set's size and recording cost.
 * **Resumable**: restarted with the same ``--out``, a run loads the last checkpoint (and DQN's replay
   buffer), its step count and its evaluation history (best score, next evaluation step), and
   trains the remaining steps.  The RNG streams are not restored, so a resumed run is not bit-for-bit
@@ -113,10 +124,11 @@ if __package__ in (None, ""):  # run as a script: python train/train.py
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from handover_gym.run_files import run_lock, write_atomically
+from handover_gym.run_files import file_sha256, run_lock, write_atomically
 from train import ENV_ID
-from train.agents import SB3_ALGOS, AgentPolicy, algo_class
+from train.agents import OFF_POLICY, SB3_ALGOS, AgentPolicy, algo_class
 from train.checkpoints import buffer_path, latest_checkpoint, save_checkpoint, save_model
+from train.decision import write_decision
 from train.config import CONFIG_DIR, CONFIG_FILES, TRAIN_SECTION, ZOO_KEYS, eval_workers, load_config  # noqa: F401
 from train.runlog import append_entry, read_log
 from train.selection import ValidationPool, evaluate_on_validation
@@ -151,6 +163,51 @@ def make_vec_env_for(hyperparams: dict, seed: int, n_workers: int | None = None,
     return vec
 
 
+def replay_training_set(settings: dict, env_kwargs: dict):
+    """The training set of a run on recordings (``handover_train.replay_dataset``: one file or a
+    list, their episodes in order, the first ``replay_episodes`` of them); a missing file, or one
+    recorded with other physics than the config's ``env_kwargs``, is a ValueError naming it."""
+    from handover_gym import replay
+
+    files = settings["replay_dataset"]
+    files = [files] if isinstance(files, str) else list(files)
+    physics = replay.physics_kwargs(env_kwargs)
+    episodes = []
+    for file in files:
+        if not Path(file).is_file():
+            raise ValueError(f"handover_train.replay_dataset: no recording at {file} (make it with handover record "
+                             f"--episodes N --seed S --no-snapshots --out {file})")
+        dataset = replay.Dataset.load(file)
+        if dataset.env_kwargs != physics:
+            raise ValueError(f"handover_train.replay_dataset: {file} was recorded with {dataset.env_kwargs}, the "
+                             f"config's physics are {physics}")
+        episodes += dataset.episodes
+    limit = settings["replay_episodes"]
+    if limit is not None and limit > len(episodes):
+        raise ValueError(f"handover_train.replay_episodes: {limit} asked, the recordings hold {len(episodes)}")
+    return replay.Dataset(physics, dataset.stride, episodes[:limit])
+
+
+def make_replay_vec_env(hyperparams: dict, settings: dict, seed: int, dataset):
+    """``n_envs`` envs over the recorded training set (``train.replay_vec_env``: the shaping of
+    ``replay_shaping``, the critic's privileged columns with ``asymmetric_critic``), seeded
+    ``seed``, with SB3's episode statistics and the config's frame stack."""
+    from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor
+
+    from handover_gym.observations import DEFAULT_WINDOW
+    from train.replay_vec_env import ReplaySB3VecEnv
+
+    env_kwargs = hyperparams.get("env_kwargs") or {}
+    vec = ReplaySB3VecEnv(dataset, int(hyperparams.get("n_envs", 1)), env_kwargs.get("observation", "features"),
+                          env_kwargs.get("window", DEFAULT_WINDOW), seed, shaping=settings["replay_shaping"],
+                          privileged=settings["asymmetric_critic"])
+    vec.seed(seed)
+    vec = VecMonitor(vec)
+    if hyperparams.get("frame_stack"):
+        vec = VecFrameStack(vec, int(hyperparams["frame_stack"]))
+    return vec
+
+
 def set_release_prior(model, algo: str, settings: dict) -> None:
     """Start the policy cautious (module docstring, Exploration): p(release) per step = release_prior."""
     import torch
@@ -161,29 +218,41 @@ def set_release_prior(model, algo: str, settings: dict) -> None:
             for net in (model.policy.q_net, model.policy.q_net_target):
                 head = net.q_net[-1]
                 head.bias[1] = head.bias[0] - float(settings["release_q_offset"])
+        elif algo == "qr-dqn":  # the head's outputs are (quantile, action) pairs, action last
+            for net in (model.policy.quantile_net, model.policy.quantile_net_target):
+                bias = net.quantile_net[-1].bias.view(-1, 2)
+                bias[:, 1] = bias[:, 0] - float(settings["release_q_offset"])
         else:
             head = model.policy.action_net
             head.bias[0], head.bias[1] = 0.0, float(np.log(p / (1.0 - p)))
 
 
 def model_class(algo: str, settings: dict):
-    """The algorithm's SB3 class; DQN with ``exploration: release-time`` is ``ReleaseTimeDQN``."""
+    """The algorithm's SB3 class; DQN (QR-DQN) with ``exploration: release-time`` is ``ReleaseTimeDQN`` (``ReleaseTimeQRDQN``)."""
     if settings["exploration"] == "release-time":
-        from train.exploration import ReleaseTimeDQN
+        from train.exploration import ReleaseTimeDQN, ReleaseTimeQRDQN
 
-        return ReleaseTimeDQN
+        return ReleaseTimeQRDQN if algo == "qr-dqn" else ReleaseTimeDQN
     return algo_class(algo)
 
 
-def build_model(algo: str, hyperparams: dict, settings: dict, env, seed: int):
+def build_model(algo: str, hyperparams: dict, settings: dict, env, seed: int, training_set=None):
+    """A new model; normalised by the statistics of the first ``normalize_episodes`` never-release
+    rollouts: of the recorded ``training_set`` when given, else played anew."""
     kwargs = {k: v for k, v in hyperparams.items() if k not in ZOO_KEYS}
     if settings["exploration"] == "release-time":
         kwargs["release_time_max_step"] = settings["release_time_max_step"]
     policy, policy_kwargs = hyperparams.get("policy", "MlpPolicy"), dict(hyperparams.get("policy_kwargs") or {})
     if settings["normalize"] or settings["asymmetric_critic"]:
-        from train.normalize import Standardize, observation_statistics
+        from train.normalize import Standardize, observation_statistics, recorded_statistics
 
-        mean, std = observation_statistics(int(hyperparams.get("frame_stack") or 1), settings["normalize_episodes"])
+        frames = int(hyperparams.get("frame_stack") or 1)
+        if training_set is None:
+            mean, std = observation_statistics(frames, settings["normalize_episodes"])
+        else:
+            env_kwargs = hyperparams.get("env_kwargs") or {}
+            mean, std = recorded_statistics(training_set.episodes[:settings["normalize_episodes"]], frames,
+                                            env_kwargs.get("observation", "features"), env_kwargs.get("window", 5))
         policy_kwargs["features_extractor_kwargs"] = {"mean": mean, "std": std}
         policy_kwargs["features_extractor_class"] = Standardize
     if settings["asymmetric_critic"]:
@@ -204,7 +273,7 @@ def load_checkpoint(algo: str, settings: dict, checkpoint: Path, env):
         model = model_class(algo, settings).load(checkpoint, env=env, device="cpu")
     except ValueError as err:  # SB3: the observation or action space differs from the env's
         raise ValueError(f"{checkpoint}: does not fit this run's config ({err})") from None
-    if algo == "dqn":
+    if algo in OFF_POLICY:
         try:
             model.load_replay_buffer(buffer_path(checkpoint))
         except (EOFError, pickle.UnpicklingError, ValueError) as err:
@@ -241,13 +310,16 @@ def rollout_timer():
     return RolloutTimer()
 
 
-def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict, pool: ValidationPool | None):
+def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict, pool: ValidationPool | None,
+               selection=None):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class ValidationCallback(BaseCallback):
         """Every ``eval_freq`` env steps: the deterministic policy on the validation slice (on
-        ``pool``'s processes, or in this process when it is None); the best kept as ``best.zip``;
-        each result appended to ``evaluations.jsonl``."""
+        ``pool``'s processes, or in this process when it is None), or, training on recordings,
+        the decided policy (``selection``: ``train.replay_selection.DecidedSelection``, its
+        threshold chosen there, written beside ``best.zip`` as its decision file); the best kept as
+        ``best.zip``; each result appended to ``evaluations.jsonl``."""
 
         def __init__(self):
             super().__init__()
@@ -266,7 +338,9 @@ def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict, pool: Val
 
         def evaluate(self) -> None:
             started = time.perf_counter()
-            if pool is None:
+            if selection is not None:
+                result = selection.evaluate(self.model)
+            elif pool is None:
                 policy = AgentPolicy(self.model, algo)
                 result = evaluate_on_validation(policy.reset, policy.act, settings["eval_episodes"], env_kwargs)
             else:
@@ -276,6 +350,10 @@ def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict, pool: Val
             if result["success_rate"] > self.best:
                 self.best = result["success_rate"]
                 save_model(self.model, out / BEST_FILE)
+                if selection is not None:
+                    write_decision(algo, out / BEST_FILE, file_sha256(out / BEST_FILE), result["episodes"],
+                                   {float(t): score for t, score in result["candidates"].items()},
+                                   result["selection_s"], selection="labels")
             append_entry(out / LOG_FILE, entry)
 
     class Checkpointer(BaseCallback):
@@ -309,18 +387,26 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
     with ExitStack() as cleanup:  # the lock is released, the env's and the pool's processes end, however the run ends
         cleanup.enter_context(run_lock(out))  # one run at a time in out (handover_gym.run_files)
         checkpoint = latest_checkpoint(out, algo)  # a run of another algorithm fails here, before the env starts
-        env = make_vec_env_for(hyperparams, seed, settings["n_workers"], env_wrappers(hyperparams, settings))
+        env_kwargs = hyperparams.get("env_kwargs") or {}
+        training_set = selection = pool = None
+        if settings["replay_dataset"] is not None:  # module docstring: Training on recordings
+            from train.replay_selection import DecidedSelection
+
+            training_set = replay_training_set(settings, env_kwargs)
+            selection = DecidedSelection(algo, settings["validation_dataset"], settings["eval_episodes"], env_kwargs)
+            env = make_replay_vec_env(hyperparams, settings, seed, training_set)
+        else:
+            env = make_vec_env_for(hyperparams, seed, settings["n_workers"], env_wrappers(hyperparams, settings))
         cleanup.callback(env.close)
         if checkpoint is None:
-            model = build_model(algo, hyperparams, settings, env, seed)
+            model = build_model(algo, hyperparams, settings, env, seed, training_set)
         else:
             model = load_checkpoint(algo, settings, checkpoint, env)
-        env_kwargs = hyperparams.get("env_kwargs") or {}
         workers = eval_workers(settings)
-        pool = ValidationPool(algo, settings["eval_episodes"], env_kwargs, workers) if workers > 1 else None
-        if pool is not None:
+        if training_set is None and workers > 1:
+            pool = ValidationPool(algo, settings["eval_episodes"], env_kwargs, workers)
             cleanup.callback(pool.close)
-        validation, timer, saver = _callbacks(algo, settings, out, env_kwargs, pool)
+        validation, timer, saver = _callbacks(algo, settings, out, env_kwargs, pool, selection)
         started_steps, started = model.num_timesteps, time.perf_counter()
         # SB3's own figures (losses, exploration rate, episode returns) in the run, one file per session
         model.set_logger(configure_logger(str(out / LOGS / f"from-{started_steps}"), log_formats()))
@@ -346,6 +432,13 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
                 "validation_eval_s": validation.eval_s, "best_success_rate": validation.best,
                 "time_shares": {name: part / max(wall_s, 1e-9) for name, part in
                                 (("rollouts", rollout_s), ("learner", learner_s), ("evaluation", validation.eval_s))}}
+        if training_set is not None:  # what the recordings cost, once, outside this run's wall time
+            recorded = training_set.episodes
+            info["training_set"] = {
+                "files": settings["replay_dataset"], "episodes": len(recorded),
+                "env_steps": int(sum(e.steps for e in recorded)),
+                "record_cpu_s": float(sum(e.record_cpu_s for e in recorded)),
+                "label_cpu_s": float(sum(e.labels.cpu_s for e in recorded))}
         write_atomically(out / INFO_FILE, (json.dumps(info, indent=2) + "\n").encode())
     return info
 

@@ -1,0 +1,227 @@
+"""Training on recordings (issue 27): the replay VecEnv's shaping and privileged columns, scores
+in one batch, the decided score from labels, the configs, and a run that selects on it."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from handover_gym import replay
+from test_replay import short_scenario
+from train import ENV_ID
+
+
+@pytest.fixture(scope="module")
+def dataset():
+    """Five labelled short episodes of v2 with the default physics (pulls at several grip times,
+    one without a pull)."""
+    return replay.record([short_scenario(k) for k in range(5)], [20 + k for k in range(5)])
+
+
+@pytest.fixture(scope="module")
+def validation(tmp_path_factory):
+    """The first two validation episodes, recorded with labels (``handover record --suite validation --first 2``)."""
+    from eval.recording import record_command
+
+    path = tmp_path_factory.mktemp("validation") / "validation.pkl"
+    record_command(path, suite="validation", first=2)
+    return path
+
+
+def _episodes_of(env, plain, steps: int, seed: int):
+    """Run ``env`` and the unshaped ``plain`` (4 envs each, same dataset) ``steps`` vector steps
+    with the same random releases; per finished episode (its drawn index, shaped return, env return)."""
+    rng = np.random.default_rng(seed)
+    env.seed(seed)
+    plain.seed(seed)
+    env.reset(), plain.reset()
+    shaped, unshaped, episodes = np.zeros(4), np.zeros(4), env.replay.episode.copy()
+    finished = []
+    for _ in range(steps):
+        actions = (rng.random(4) < [0.0, 0.004, 0.01, 0.05]).astype(np.int64)
+        _, rewards, dones, _ = env.step(actions)
+        _, env_rewards, plain_dones, _ = plain.step(actions)
+        assert np.array_equal(dones, plain_dones)
+        shaped += rewards
+        unshaped += env_rewards
+        for i in np.flatnonzero(dones):
+            finished.append((int(episodes[i]), shaped[i], unshaped[i]))
+            shaped[i] = unshaped[i] = 0.0
+            episodes[i] = env.replay.episode[i]
+    return finished
+
+
+@pytest.mark.parametrize("shaping", ["exact", "receiver-can-carry"])
+def test_shaped_return_is_the_env_return_minus_the_start_potential(dataset, shaping):
+    """Ng et al. with gamma = 1 and Phi(terminal) = 0, on the replay VecEnv: every finished
+    episode's shaped return is its env return minus Phi(step 0) of its episode.  Kills: a
+    terminal potential other than 0, a term missing at the recorded end or at a release."""
+    from train.replay_vec_env import ReplaySB3VecEnv
+
+    env = ReplaySB3VecEnv(dataset, 4, seed=0, shaping=shaping)
+    finished = _episodes_of(env, ReplaySB3VecEnv(dataset, 4), 600, seed=1)
+    assert len(finished) >= 8 and len({i for i, *_ in finished}) >= 3
+    for index, shaped, unshaped in finished:
+        start = env.potential(np.array([index]), np.array([0]))[0]
+        assert shaped == pytest.approx(unshaped - start, abs=1e-5)
+
+
+def test_under_the_exact_potential_a_release_earns_zero_and_a_hold_the_change_of_its_label(dataset):
+    from train.replay_vec_env import ReplaySB3VecEnv
+
+    env = ReplaySB3VecEnv(dataset, 1, seed=0, shaping="exact")
+    env.reset()
+    episode = dataset.episodes[int(env.replay.episode[0])]
+    reward_at = episode.labels.reward
+    for k in range(5):
+        _, rewards, _, _ = env.step(np.array([0]))
+        assert rewards[0] == pytest.approx(reward_at[k + 1] - reward_at[k], abs=1e-6)
+    _, rewards, dones, _ = env.step(np.array([1]))
+    assert dones[0] and rewards[0] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_the_privileged_columns_are_the_recorded_ground_truth_and_the_observation_is_unchanged(dataset):
+    from train.replay_vec_env import ReplaySB3VecEnv
+
+    env = ReplaySB3VecEnv(dataset, 3, seed=4, privileged=True)
+    plain = ReplaySB3VecEnv(dataset, 3, seed=4)
+    observations, plain_observations = env.reset(), plain.reset()
+    seen_carry = False
+    for _ in range(300):
+        for i in range(3):
+            episode, k = dataset.episodes[int(env.replay.episode[i])], int(env.replay.k[i])
+            assert np.array_equal(observations[i, :-2], plain_observations[i])
+            assert list(observations[i, -2:]) == [episode.receiver_can_carry[k], episode.pull_in_progress[k]]
+            seen_carry |= bool(episode.receiver_can_carry[k])
+        actions = np.array([0, 0, 0])
+        observations, _, _, infos = env.step(actions)
+        plain_observations, *_ = plain.step(actions)
+    assert seen_carry and env.observation_space.shape == (33,)
+
+
+@pytest.mark.parametrize("name", ["ppo", "dqn", "recurrent-ppo"])
+def test_scores_in_one_batch_equal_the_policys_one_observation_at_a_time(dataset, name):
+    """``score_traces`` (frame stacks built for every step at once; the LSTM stepped over all
+    episodes in lockstep) against ``AgentPolicy.release_score``, the shipped agents."""
+    from train.agents import AgentPolicy, load_model, shipped_path
+    from train.classifier import score_trace
+    from train.replay_selection import score_traces
+
+    model = load_model(name, shipped_path(name))
+    policy = AgentPolicy(model, name)
+    batched = score_traces(model, name, dataset.episodes)
+    for episode, trace in zip(dataset.episodes, batched):
+        one_by_one = score_trace(episode, policy.reset, policy.release_score)
+        np.testing.assert_allclose(trace, one_by_one, rtol=1e-5, atol=1e-6)
+
+
+def test_the_decided_score_from_labels_equals_the_one_from_played_branches(dataset):
+    """``decided_scores`` reads each release's status from the labels; ``replay_rules`` plays
+    it as a branch: the same statuses, threshold by threshold."""
+    from train.agents import load_model, shipped_path
+    from train.classifier import first_release, replay_rules
+    from train.decision import candidates
+    from train.replay_selection import decided_scores, score_traces
+
+    model = load_model("dqn", shipped_path("dqn"))
+    traces = score_traces(model, "dqn", dataset.episodes)
+    thresholds = candidates("dqn", traces)
+    env = replay.recording_env()
+    by_branches = replay_rules(env, dataset.episodes, traces, thresholds, lambda trace, t: first_release(trace, t, 1))
+    by_labels = decided_scores(dataset.episodes, traces, thresholds)
+    assert by_labels == by_branches
+    assert len({json.dumps(s["statuses"], sort_keys=True) for s in by_labels.values()}) >= 2
+
+
+def test_selection_reads_only_a_recording_of_the_validation_suite(dataset, validation, tmp_path):
+    from train.replay_selection import load_validation
+
+    assert [e.seed for e in load_validation(validation, 2)] == [0, 1]
+    dataset.save(tmp_path / "other.pkl")
+    with pytest.raises(ValueError, match="selection may read only the validation suite"):
+        load_validation(tmp_path / "other.pkl", 2)
+    with pytest.raises(ValueError, match="selection needs the first 3"):
+        load_validation(validation, 3)
+    with pytest.raises(ValueError, match="recorded with .* the config's physics are .*patience_s"):
+        load_validation(validation, 2, {"observation": "features", "patience_s": 0.8})
+
+
+def _replay_config(algo: str, tmp_path, training: str, validation_file, **settings):
+    from train.config import CONFIG_DIR
+
+    name = {"ppo": "ppo.yml", "qr-dqn": "qrdqn.yml"}[algo]
+    data = yaml.safe_load((CONFIG_DIR / "replay" / name).read_text())
+    small = {"ppo": {"n_envs": 4, "n_steps": 64, "batch_size": 64, "n_epochs": 1},
+             "qr-dqn": {"learning_starts": 100, "buffer_size": 2000}}[algo]
+    data[ENV_ID].update(small)
+    data["handover_train"].update({"replay_dataset": training, "validation_dataset": str(validation_file),
+                                   "eval_freq": 400, "eval_episodes": 2, "checkpoint_freq": 400,
+                                   "normalize_episodes": 2, **settings})
+    path = tmp_path / f"{algo}.yml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize("algo", ["ppo", "qr-dqn"])
+def test_a_run_on_recordings_keeps_the_checkpoint_of_best_decided_score_with_its_decision(
+        dataset, validation, tmp_path, algo):
+    """PPO with the asymmetric critic's recorded columns, QR-DQN with release-time exploration:
+    each evaluation is the decided score; ``best.zip`` is the best one's, its decision file
+    holds that evaluation's threshold and the zip's hash, and the harness's loader plays it."""
+    from train.agents import make_agent, read_decision
+    from train.train import train
+
+    dataset.save(tmp_path / "train.pkl")
+    config = _replay_config(algo, tmp_path, str(tmp_path / "train.pkl"), validation)
+    info = train(algo, 0, 1200, tmp_path / "run", config)
+    log = [json.loads(line) for line in (tmp_path / "run" / "evaluations.jsonl").read_text().splitlines()]
+    assert len(log) >= 3 and all("argmax_success_rate" in e and "threshold" in e for e in log)
+    best = max(log, key=lambda e: e["success_rate"])  # the first of the best (a later tie does not replace it)
+    decision = read_decision(tmp_path / "run" / "best.zip", algo)
+    assert decision["selection"] == "labels" and decision["threshold"] == best["threshold"]
+    assert decision["validation"]["success_rate"] == best["success_rate"] == info["best_success_rate"]
+    assert info["training_set"]["episodes"] == 5
+    agent = make_agent(f"{algo}:{tmp_path / 'run' / 'best.zip'}")
+    assert agent.threshold == best["threshold"]
+
+
+def test_replay_settings_are_checked_before_anything_runs(tmp_path, validation):
+    from train.config import load_config
+    from train.train import replay_training_set
+
+    bad = [({"validation_dataset": None}, "validation_dataset must be a recording of the validation suite"),
+           ({"replay_shaping": "label"}, "replay_shaping must be one of"),
+           ({"replay_episodes": 0}, "replay_episodes must be an integer >= 1"),
+           ({"replay_dataset": []}, "replay_dataset must be null, a recording's path or a non-empty list")]
+    for settings, message in bad:
+        with pytest.raises(ValueError, match=message):
+            load_config("ppo", _replay_config("ppo", tmp_path, "t.pkl", validation, **settings))
+    data = yaml.safe_load(_replay_config("ppo", tmp_path, "t.pkl", validation).read_text())
+    data[ENV_ID]["env_wrapper"] = "train.wrappers.CollapseAfterRelease"
+    (tmp_path / "wrapped.yml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match="env_wrapper must be absent"):
+        load_config("ppo", tmp_path / "wrapped.yml")
+    _, settings = load_config("ppo", _replay_config("ppo", tmp_path, str(tmp_path / "none.pkl"), validation))
+    with pytest.raises(ValueError, match="no recording at .*none.pkl"):
+        replay_training_set(settings, {"observation": "features"})
+
+
+def test_the_classifier_learns_from_the_same_recordings_with_the_exact_labels(dataset, validation, tmp_path):
+    """Its inputs are ``FrameStack``'s, row by row; its labels the exact ones; the rule it
+    chooses from the validation recording's labels is what the loaded policy plays."""
+    from train.classifier import FRAMES, ClassifierPolicy, FrameStack, recorded_data, train_classifier
+
+    inputs, labels = recorded_data(dataset.episodes)
+    first = dataset.episodes[0]
+    stack = FrameStack(FRAMES, first.observations().shape[1])
+    for k in range(first.steps):
+        assert np.array_equal(inputs[k], stack.push(first.observations()[k]))
+    assert np.array_equal(labels, np.concatenate([e.labels.handover for e in dataset.episodes]))
+    assert 0 < labels.mean() < 1
+    dataset.save(tmp_path / "train.pkl")
+    result = train_classifier(tmp_path / "clf", episodes=5, validation_episodes=2, dataset=[tmp_path / "train.pkl"],
+                              validation_dataset=validation)
+    assert result["selection"] == "labels" and result["samples"] == len(labels)
+    loaded = ClassifierPolicy.load(tmp_path / "clf" / "classifier.pt")
+    assert (loaded.threshold, loaded.confirm) == (result["threshold"], result["confirm"])

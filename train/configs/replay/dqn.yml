@@ -1,0 +1,32 @@
+# DQN (n-step, release-time exploration) on recordings (issue 27): `python train/train.py --algo dqn
+# --config train/configs/replay/dqn.yml --seed 0 --out runs/replay/dqn/seed-0`, from the repository
+# root, after recording the files below (docs/policies.md, "Training on recordings").
+handover_gym/ShadowHandover-v2:
+  policy: MlpPolicy
+  n_envs: 8
+  n_timesteps: !!float 1.0e6
+  env_kwargs: {observation: features}
+  frame_stack: 4
+  buffer_size: 100000
+  learning_starts: 5000
+  batch_size: 64
+  train_freq: 1             # every vector step (8 transitions) ...
+  gradient_steps: 2         # ... two gradient steps
+  target_update_interval: 2000
+  n_steps: 8                # n-step returns (SB3's NStepReplayBuffer)
+  gamma: 1.0
+  learning_rate: !!float 5e-4
+  exploration_initial_eps: 0.0   # no epsilon-greedy: one exploratory release per episode (train.exploration)
+  exploration_final_eps: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+handover_train:
+  normalize: true
+  exploration: release-time
+  release_time_max_step: 1600
+  release_q_offset: 0.3
+  eval_freq: 100000
+  eval_episodes: 200
+  checkpoint_freq: 100000
+  replay_dataset: recordings/train-a.pkl
+  validation_dataset: recordings/validation.pkl
+  replay_shaping: exact

@@ -1,0 +1,27 @@
+# PPO (asymmetric critic) on recordings (issue 27): `python train/train.py --algo ppo --config
+# train/configs/replay/ppo.yml --seed 0 --out runs/replay/ppo/seed-0`, from the repository root,
+# after recording the files below (docs/policies.md, "Training on recordings").
+handover_gym/ShadowHandover-v2:
+  policy: MlpPolicy
+  n_envs: 16              # one numpy program (train.replay_vec_env): more envs cost nothing per step
+  n_timesteps: !!float 1.0e6
+  env_kwargs: {observation: features}
+  frame_stack: 4          # 4 windows (40 ms apart), as the real-env config
+  n_steps: 256            # x 16 envs = 4096 steps (~10 episodes) per update
+  batch_size: 512
+  n_epochs: 10
+  gamma: 1.0              # episodes always end: the undiscounted objective is exact (issue 19)
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  ent_coef: 0.01
+  policy_kwargs: {net_arch: [64, 64]}
+handover_train:
+  asymmetric_critic: true  # the critic also reads the recorded receiver_can_carry and pull_in_progress
+  normalize: true
+  release_prior: 0.002
+  eval_freq: 100000        # 10 selection points in 1M steps, each on the decided score (train.replay_selection)
+  eval_episodes: 200       # the whole validation suite
+  checkpoint_freq: 100000
+  replay_dataset: recordings/train-a.pkl
+  validation_dataset: recordings/validation.pkl
+  replay_shaping: exact    # the potential is the exact label: what a release now earns, latency included

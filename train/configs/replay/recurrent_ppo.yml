@@ -1,0 +1,25 @@
+# RecurrentPPO (sb3-contrib) on recordings (issue 27): `python train/train.py --algo recurrent-ppo
+# --config train/configs/replay/recurrent_ppo.yml --seed 0 --out runs/replay/recurrent-ppo/seed-0`,
+# from the repository root, after recording the files below (docs/policies.md, "Training on recordings").
+handover_gym/ShadowHandover-v2:
+  policy: MlpLstmPolicy
+  n_envs: 16
+  n_timesteps: !!float 1.0e6
+  env_kwargs: {observation: features}
+  n_steps: 256            # x 16 envs = 4096 steps per update
+  batch_size: 512
+  n_epochs: 5
+  gamma: 1.0
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  ent_coef: 0.01
+  policy_kwargs: {net_arch: [64], lstm_hidden_size: 32}
+handover_train:
+  normalize: true
+  release_prior: 0.002
+  eval_freq: 100000
+  eval_episodes: 200
+  checkpoint_freq: 100000
+  replay_dataset: recordings/train-a.pkl
+  validation_dataset: recordings/validation.pkl
+  replay_shaping: exact

@@ -1,0 +1,142 @@
+"""Model selection on the decided score, from the recorded ``validation`` suite's exact labels (issue 27).
+
+An agent is played by its decision rule (``train.decision``: release when its score exceeds a
+threshold chosen on validation), so the checkpoint to keep is the one whose *decided* validation
+success is best, not its argmax's.  At every selection point of a training run on recordings
+(``train.train`` with ``replay_dataset``), ``DecidedSelection.evaluate``:
+
+1. scores every recorded validation episode's never-release observations with the model, all
+   episodes in one batch (``score_traces``: the frame stack built as ``VecFrameStack`` builds it,
+   zeros before the first observation; RecurrentPPO's LSTM stepped over the episodes in lockstep),
+   the same scores ``AgentPolicy.release_score`` gives one observation at a time (tested);
+2. takes ``train.decision.candidates``' thresholds, and for each the first step whose score
+   exceeds it in each episode;
+3. reads that release's status from the episode's exact label (``replay.label``: what a release
+   at each step earns, from played branches; equal to full plays on 2066 of 2066 checked pairs,
+   ``eval.replay_check``), the never-release end's when it never releases: no physics at all;
+4. keeps ``train.decision.best_threshold``'s choice.
+
+The recording is the one door's suite: ``load_validation`` refuses a file whose episodes are not
+``validation``'s first episodes with the selection seeds (``train.episodes``).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from handover_gym import replay
+from train.agents import AgentPolicy
+from train.classifier import stacked_frames
+from train.decision import ARGMAX, best_threshold, candidates
+from train.episodes import SELECTION_SEED, summarize, validation_scenarios
+
+BATCH_ROWS = 65_536  # observations per forward pass (about 32 MB of stacked features)
+
+
+def load_validation(path: Path | str, episodes: int, env_kwargs: dict | None = None) -> list[replay.RecordedEpisode]:
+    """The first ``episodes`` episodes of a recording of the ``validation`` suite (``handover
+    record --suite validation``) with the physics of ``env_kwargs`` (the config's), with labels;
+    any other file is a ValueError naming it."""
+    if not Path(path).is_file():
+        raise ValueError(f"handover_train.validation_dataset: no recording at {path} (make it with handover record "
+                         f"--suite validation --out {path})")
+    dataset = replay.Dataset.load(path)
+    physics = replay.physics_kwargs(env_kwargs or {})
+    if dataset.env_kwargs != physics:
+        raise ValueError(f"{path}: recorded with {dataset.env_kwargs}, the config's physics are {physics}")
+    scenarios = validation_scenarios(episodes=episodes)
+    if len(dataset.episodes) < episodes:
+        raise ValueError(f"{path}: holds {len(dataset.episodes)} episodes, selection needs the first {episodes} "
+                         "of validation (handover record --suite validation)")
+    for i, (episode, scenario) in enumerate(zip(dataset.episodes, scenarios)):
+        if episode.sampled or episode.seed != SELECTION_SEED + i or episode.scenario != scenario.to_dict():
+            raise ValueError(f"{path}: episode {i} is not validation's episode {i} with seed {SELECTION_SEED + i}; "
+                             "selection may read only the validation suite (handover record --suite validation)")
+        if episode.labels is None:
+            raise ValueError(f"{path}: episode {i} has no labels (record without --no-labels)")
+    return dataset.episodes[:episodes]
+
+
+def _scores_of(policy: AgentPolicy, logits: torch.Tensor) -> np.ndarray:
+    if policy.value_based:
+        return (logits[:, 1] - logits[:, 0]).numpy()
+    return torch.softmax(logits, 1)[:, 1].numpy()
+
+
+def score_traces(model, algo: str, episodes: list[replay.RecordedEpisode], observation: str = "features",
+                 window: int = 5) -> list[np.ndarray]:
+    """Each episode's ``release_score`` at every step 0..steps-1 of its never-release rollout."""
+    policy = AgentPolicy(model, algo)
+    sequences = [e.observations(observation, window)[:e.steps] for e in episodes]
+    if not policy.recurrent:
+        stacked = np.concatenate([stacked_frames(s, policy.frames) for s in sequences]) if policy.frames > 1 \
+            else np.concatenate(sequences)
+        scores = np.concatenate([_scores_of(policy, policy._scores(torch.from_numpy(stacked[a:a + BATCH_ROWS])))
+                                 for a in range(0, len(stacked), BATCH_ROWS)])
+        return np.split(scores, np.cumsum([len(s) for s in sequences])[:-1])
+    torch_policy = model.policy
+    longest, n = max(len(s) for s in sequences), len(sequences)
+    padded = np.zeros((longest, n, sequences[0].shape[1]), np.float32)
+    for i, s in enumerate(sequences):
+        padded[:len(s), i] = s
+    n_layers, _, hidden = torch_policy.lstm_hidden_state_shape
+    state = (torch.zeros(n_layers, n, hidden), torch.zeros(n_layers, n, hidden))
+    out = np.empty((longest, n))
+    with torch.no_grad():
+        for k in range(longest):
+            starts = torch.full((n,), 1.0 if k == 0 else 0.0)
+            distribution, state = torch_policy.get_distribution(torch.from_numpy(padded[k]), state, starts)
+            out[k] = distribution.distribution.probs[:, 1].numpy()
+    return [out[:len(s), i] for i, s in enumerate(sequences)]
+
+
+def first_above(trace: np.ndarray, threshold: float) -> int | None:
+    """The first step whose score exceeds ``threshold`` (the rule's release), or None."""
+    above = np.flatnonzero(trace > threshold)
+    return int(above[0]) if len(above) else None
+
+
+def labelled_status(episode: replay.RecordedEpisode, step: int | None) -> str:
+    """The status of a release at ``step`` (None: never) from the episode's exact labels."""
+    return episode.end_status if step is None else str(episode.labels.status[step])
+
+
+def decided_scores(episodes: list[replay.RecordedEpisode], traces: list[np.ndarray], thresholds) -> dict:
+    """``{threshold: {"success_rate", "false_release_rate", "statuses"}}``, as
+    ``train.classifier.replay_rules`` gives them by branches, from the labels."""
+    scores = {}
+    for threshold in thresholds:
+        played = [labelled_status(e, first_above(t, threshold)) for e, t in zip(episodes, traces)]
+        summary = summarize(played)
+        scores[threshold] = {"success_rate": summary["success_rate"],
+                             "false_release_rate": summary["statuses"].get("false_release", 0) / len(played),
+                             "statuses": summary["statuses"]}
+    return scores
+
+
+class DecidedSelection:
+    """The decided validation score of a model of ``algo`` on the recording at ``path`` (its
+    first ``episodes``, recorded with the physics of ``env_kwargs``; module docstring)."""
+
+    def __init__(self, algo: str, path: Path | str, episodes: int, env_kwargs: dict | None = None):
+        env_kwargs = env_kwargs or {}
+        self.algo = algo
+        self.observation, self.window = env_kwargs.get("observation", "features"), env_kwargs.get("window", 5)
+        self.episodes = load_validation(path, episodes, env_kwargs)
+
+    def evaluate(self, model) -> dict:
+        """The evaluation's entry: ``success_rate`` (decided), its ``threshold``, ``false_release_rate``,
+        ``statuses``, the argmax's ``argmax_success_rate``, every candidate's score (``candidates``)."""
+        started = time.perf_counter()
+        traces = score_traces(model, self.algo, self.episodes, self.observation, self.window)
+        thresholds = candidates(self.algo, traces)
+        scores = decided_scores(self.episodes, traces, thresholds)
+        best = best_threshold(scores)
+        return {"success_rate": scores[best]["success_rate"], "threshold": best,
+                "false_release_rate": scores[best]["false_release_rate"], "statuses": scores[best]["statuses"],
+                "episodes": len(self.episodes), "argmax_success_rate": scores[ARGMAX[self.algo]]["success_rate"],
+                "candidates": {str(t): scores[t] for t in thresholds}, "selection_s": time.perf_counter() - started}
