@@ -211,8 +211,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="run release policies over a scenario suite")
     ev.add_argument("--suite", required=True, help=f"a suite name ({', '.join(SUITES)}) or a JSON file of scenarios")
     ev.add_argument("--policy", required=True, help=f"comma-separated policy names ({', '.join(BASELINES)}; "
-                    "NAME@VALUE sets the parameter; agents ppo, dqn, recurrent-ppo, classifier; AGENT:PATH "
-                    "loads a run's file)")
+                    "NAME@VALUE sets the parameter; agents ppo, dqn, qr-dqn, recurrent-ppo, classifier "
+                    "(train/agents/); AGENT:PATH loads a run's file)")
     ev.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
     ev.add_argument("--workers", type=int, default=None,
                     help="worker processes (default 2; at most the cores available), each with its env and policies: "

@@ -324,7 +324,7 @@ def _read_finished(path: Path, run: dict, scenario_dicts: list[dict]) -> dict[tu
     return finished
 
 
-def _rate(count: int, total: int) -> dict:
+def rate_with_ci(count: int, total: int) -> dict:
     """``{"rate", "ci95": [lo, hi], "count"}``: Wilson interval (scipy); rate and interval None when total is 0."""
     if total == 0:
         return {"rate": None, "ci95": None, "count": count}
@@ -355,7 +355,7 @@ def summarize(records: list[dict], policy_names: list[str]) -> dict:
         entry = {"episodes": len(mine), "episodes_with_pull": denominators["missed_handover_rate"]}
         for status in RATE_STATUSES:
             key = f"{status}_rate"
-            entry[key] = _rate(sum(r["status"] == status for r in mine), denominators[key])
+            entry[key] = rate_with_ci(sum(r["status"] == status for r in mine), denominators[key])
         entry["denominators"] = denominators
         latencies_s = [r["latency_s"] for r in mine if r["status"] == "handover"]
         entry["latency_median_s"] = _median(latencies_s)

@@ -10,12 +10,25 @@ from tqdm import tqdm
 
 from handover_gym import replay
 from handover_gym.vector import available_cores
-from handover_gym.suites import load_suite
+from handover_gym.suites import SAMPLER_SUITES, SUITES, load_suite
 
 
 def _positive(key: str, value) -> None:
     if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
         raise ValueError(f"{key} must be an integer >= 1, got {value!r}")
+
+
+def _check_clear_of_suites(seed: int, episodes: int) -> None:
+    """Refuse env seeds that draw a suite's scenario: a suite's scenarios are the draws of a
+    generator seeded with the suite's seed, and the env draws an episode's scenario as the first
+    draw of a generator seeded with the episode's seed, so env seed 1001 is ``validation``'s
+    first scenario and 2002 ``test``'s (``SAMPLER_SUITES``; the other suites change the sampler):
+    a training set recorded from them would hold them."""
+    clash = {name: SUITES[name][0] for name in SAMPLER_SUITES if seed <= SUITES[name][0] < seed + episodes}
+    if clash:
+        raise ValueError(f"seed: seeds {seed}..{seed + episodes - 1} include {sorted(clash.values())}, whose episodes "
+                         f"are the first scenarios of the suites {sorted(clash)}; choose seeds clear of them "
+                         "(e.g. --seed 100000)")
 
 
 def record_command(out: Path | str, suite: str | None = None, episodes: int | None = None, seed: int = 0,
@@ -32,6 +45,8 @@ def record_command(out: Path | str, suite: str | None = None, episodes: int | No
         _positive(key, value)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if episodes is not None:
+        _check_clear_of_suites(seed, episodes)
     if suite is not None:
         scenarios = load_suite(suite)[:first]
         seeds = list(range(len(scenarios)))

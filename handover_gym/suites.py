@@ -45,6 +45,10 @@ SUITES = {
     "unintended-grasps": (6006, 200, "grasps that end without a handover; half the episodes end in a pull"),
 }
 NOISE_STRESS_SCALE = 5.0
+# the suites drawn from the env's own default sampler: the env reset with a suite's seed draws its
+# first scenario (the first draw of a generator with that seed), so a training set must not use
+# these seeds (eval.recording refuses them)
+SAMPLER_SUITES = ("validation", "test")
 # Slow (grip built in 1.0-2.0 s, beyond the training's typical few hundred ms), weak (a grip of
 # 6-10 N at most, so pulls are capped at 0.9 of it over the margin: 4.5-8 N), careful of slip only
 # just (margins 10-20 %, the low end of Johansson & Westling's) and eager (pulling 0-0.5 s after

@@ -225,3 +225,56 @@ def test_the_classifier_learns_from_the_same_recordings_with_the_exact_labels(da
     assert result["selection"] == "labels" and result["samples"] == len(labels)
     loaded = ClassifierPolicy.load(tmp_path / "clf" / "classifier.pt")
     assert (loaded.threshold, loaded.confirm) == (result["threshold"], result["confirm"])
+
+
+def test_scoring_on_labels_gives_the_harness_records_by_replay(validation, tmp_path):
+    """``eval.labelled``'s status and latency per (policy, episode) are those of the harness,
+    which plays each release from the recording's snapshots."""
+    from eval.harness import evaluate
+    from eval.labelled import evaluate_labelled
+    from train.episodes import validation_scenarios
+
+    names = ["gmm-bayes", "never", "oracle", "clock@1.5"]
+    labelled = evaluate_labelled(validation, names, tmp_path / "labelled")["records"]
+    evaluate(validation_scenarios(episodes=2), names, tmp_path / "harness", workers=1, progress=False, play="replay")
+    played = [json.loads(line) for line in (tmp_path / "harness" / "episodes.jsonl").read_text().splitlines()]
+    key = lambda r: (r["policy"], r["index"])  # noqa: E731
+    assert sorted((key(r), r["status"], r["latency_s"]) for r in labelled) == \
+        sorted((key(r), r["status"], r["latency_s"]) for r in played)
+    assert len({r["status"] for r in labelled}) >= 2
+
+
+def test_a_training_set_may_not_use_the_seeds_that_draw_a_suites_scenario():
+    """Env seed 1001 draws validation's first scenario and 2002 test's; ``handover record
+    --episodes`` refuses a seed range holding them."""
+    from eval.recording import record_command
+    from handover_gym.env import ShadowHandoverEnv
+    from handover_gym.suites import SAMPLER_SUITES, SUITES, load_suite
+
+    env = ShadowHandoverEnv()
+    for name in SAMPLER_SUITES:
+        _, info = env.reset(seed=SUITES[name][0])
+        assert info["scenario"] == load_suite(name)[0].to_dict()
+    for seed, episodes in ((0, 2000), (2002, 1), (1000, 2)):
+        with pytest.raises(ValueError, match="first scenarios of the suites"):
+            record_command("x.pkl", episodes=episodes, seed=seed)
+
+
+def test_the_driver_trains_the_replay_configs_and_ablates_their_items(tmp_path):
+    """``--configs replay``: the four algorithms' files of train/configs/replay/; QR-DQN has no
+    real-env config; each ablation variant changes its one setting of the full config."""
+    from train.config import load_config
+    from train.driver import REPLAY_ABLATIONS, _algos, ablation_configs
+
+    assert _algos("ppo,dqn,qr-dqn,recurrent-ppo", "replay") == ["ppo", "dqn", "qr-dqn", "recurrent-ppo"]
+    with pytest.raises(ValueError, match="qr-dqn"):
+        _algos("qr-dqn", "real")
+    configs = ablation_configs("ppo", tmp_path, "replay")
+    assert list(configs) == list(REPLAY_ABLATIONS)
+    _, full = load_config("ppo", configs["full"])
+    assert full["replay_dataset"] and full["replay_shaping"] == "exact" and full["asymmetric_critic"]
+    changed = {variant: {k for k, v in load_config("ppo", path)[1].items() if v != full[k]}
+               for variant, path in configs.items() if variant != "full"}
+    assert changed == {"no-shaping": {"replay_shaping"}, "receiver-can-carry-label": {"replay_shaping"},
+                       "no-asymmetric-critic": {"asymmetric_critic"}, "no-normalisation": {"normalize"},
+                       "500-episodes": {"replay_episodes"}}

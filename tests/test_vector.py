@@ -178,17 +178,38 @@ def test_bad_arguments_are_rejected():
         BatchedVectorEnv.make(ENV_ID, 2, num_workers=2, observation="forces", window=10**6)
 
 
+class _WatchedEnd:
+    """A pipe end that notes when ``poll`` (and with what timeout) and ``recv`` are called."""
+
+    def __init__(self, end):
+        self.end, self.polls, self.recv_at = end, [], None
+
+    def poll(self, timeout=0.0):
+        self.polls.append((time.perf_counter(), timeout))
+        return self.end.poll(timeout)
+
+    def recv(self):
+        self.recv_at = time.perf_counter()
+        return self.end.recv()
+
+
 def test_a_worker_polls_for_its_next_message_then_blocks_for_it():
-    """A message already waiting is taken at once; with none, the worker polls (on its core) for
-    ``poll_s`` and then sleeps until the message comes: its CPU time is about ``poll_s``, not the wait."""
+    """A message already waiting is taken at once; with none, the worker polls (non-blocking
+    polls, for ``poll_s``) and then blocks in ``recv`` until the message comes, long before it
+    does.  Timed by when the calls are made, not by CPU time, which a loaded machine's scheduler
+    decides (a CPU-time bound failed there: 1.8 ms of polling in 50 ms of wall time)."""
     main_end, worker_end = mp.Pipe()
     main_end.send(("step", None))
-    assert _next_message(worker_end, 0.05) == ("step", None)
+    waiting = _WatchedEnd(worker_end)
+    assert _next_message(waiting, 0.05) == ("step", None)
+    assert len(waiting.polls) == 1
 
-    poll_s, late_s = 0.05, 0.4
+    poll_s, late_s = 0.05, 1.0
+    watched = _WatchedEnd(worker_end)
     threading.Timer(late_s, main_end.send, args=(("reset", 3),)).start()
-    wall, cpu = time.perf_counter(), time.thread_time()
-    assert _next_message(worker_end, poll_s) == ("reset", 3)
-    wall, cpu = time.perf_counter() - wall, time.thread_time() - cpu
-    assert wall >= late_s * 0.9  # it waited for the message
-    assert poll_s * 0.2 <= cpu <= late_s / 2  # it polled, then it slept
+    started = time.perf_counter()
+    assert _next_message(watched, poll_s) == ("reset", 3)
+    assert time.perf_counter() - started >= late_s * 0.9  # it waited for the message
+    assert all(timeout == 0 for _, timeout in watched.polls) and len(watched.polls) > 1
+    assert watched.polls[-1][0] - started >= poll_s * 0.9  # it polled for poll_s
+    assert watched.recv_at - started < late_s * 0.9  # then it blocked in recv, well before the message came

@@ -1,0 +1,132 @@
+"""Policies scored on a labelled recording of a suite: no physics at all (issue 27).
+
+A recording made with labels (``handover record --suite S``, ``--no-snapshots`` allowed) holds
+each episode's never-release observations and what a release at every step earns (the exact
+label, ``replay.label``: played branches; equal to full plays on 2066 of 2066 checked pairs,
+``eval.replay_check``).  A policy's episode is its release step on the recorded observations
+(``eval.harness.release_step``, the harness's own loop) and that step's label -- or the
+recorded end if it never releases.  So a suite of 1000 episodes costs each policy only its
+forward passes; the recording is paid once for every policy there will ever be.
+
+What it gives: status, release step and latency per episode, hence every rate of the harness's
+summary (with the same Wilson intervals), the median latency, and McNemar's exact test against
+GMM-Bayes on success, false release and drop (``eval.compare.mcnemar_exact``).  What it does not:
+the branch's peak force, drop cause or the person's load share (those need the branch played:
+``handover eval``, which plays only the release from the recording's snapshots).
+
+    python -m eval.labelled --recording recordings/test.pkl --policy gmm-bayes,oracle,dqn:RUN/best.zip --out DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from eval.compare import mcnemar_exact
+from eval.harness import ORACLE, rate_with_ci, release_step
+from eval.policies import make_policy
+from handover_gym import replay
+from handover_gym.observations import DEFAULT_WINDOW
+from handover_gym.scenarios import Scenario
+from train.episodes import SUCCESS_STATUSES
+
+STATUSES = ("handover", "false_release", "drop", "missed_handover", "over_force", "held", "truncated")
+REFERENCE = "gmm-bayes"
+
+
+def labelled_records(episodes: list[replay.RecordedEpisode], name: str, env_kwargs: dict | None = None) -> list[dict]:
+    """One record per episode of policy ``name`` (``oracle``: the first handover label)."""
+    kwargs = env_kwargs or {}
+    mode, window = kwargs.get("observation", "features"), kwargs.get("window", DEFAULT_WINDOW)
+    policy = None if name == ORACLE else make_policy(name)
+    records = []
+    for episode in episodes:
+        if episode.labels is None:
+            raise ValueError(f"episode {episode.index} has no labels (record without --no-labels)")
+        if policy is None:
+            k = episode.oracle_step()
+        else:
+            k = release_step(policy, episode.observations(mode, window), lambda action: bool(int(action)))
+        status = episode.end_status if k is None else str(episode.labels.status[k])
+        latency = None if k is None or np.isnan(episode.labels.latency_s[k]) else float(episode.labels.latency_s[k])
+        records.append({"index": episode.index, "policy": name, "status": status, "release_step": k,
+                        "latency_s": latency, "has_pull": Scenario.from_dict(episode.scenario).pull is not None})
+    return records
+
+
+def summary_of(records: list[dict]) -> dict:
+    """Rates (Wilson 95 %; missed handovers over the episodes with a pull), success, median latency."""
+    n, pulls = len(records), sum(r["has_pull"] for r in records)
+    entry = {"episodes": n, "episodes_with_pull": pulls}
+    for status in STATUSES:
+        total = pulls if status == "missed_handover" else n
+        entry[f"{status}_rate"] = rate_with_ci(sum(r["status"] == status for r in records), total)
+    entry["success_rate"] = rate_with_ci(sum(r["status"] in SUCCESS_STATUSES for r in records), n)
+    latencies = [r["latency_s"] for r in records if r["status"] == "handover"]
+    entry["latency_median_s"] = float(np.median(latencies)) if latencies else None
+    return entry
+
+
+def evaluate_labelled(recording: Path | str, policy_names: list[str], out: Path | str) -> dict:
+    """Every policy on the recording; ``OUT/labelled.json`` (records, summaries, McNemar against
+    GMM-Bayes when it is among the policies) and ``OUT/labelled.md``."""
+    dataset = replay.Dataset.load(recording)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    records, summaries, costs = [], {}, {}
+    for name in policy_names:
+        started = time.process_time()
+        mine = labelled_records(dataset.episodes, name, dataset.env_kwargs)
+        costs[name] = time.process_time() - started
+        records += mine
+        summaries[name] = summary_of(mine)
+    tests = {name: mcnemar_exact(records, name, REFERENCE) for name in policy_names
+             if REFERENCE in policy_names and name != REFERENCE}
+    result = {"recording": str(recording), "episodes": len(dataset.episodes), "summaries": summaries,
+              "mcnemar_vs_gmm_bayes": tests, "cpu_s_per_policy": costs, "records": records}
+    (out / "labelled.json").write_text(json.dumps(result, indent=1) + "\n")
+    (out / "labelled.md").write_text(markdown(result) + "\n")
+    return result
+
+
+def _cell(rate: dict) -> str:
+    return "—" if rate["rate"] is None else f"{100 * rate['rate']:.1f}"
+
+
+def markdown(result: dict) -> str:
+    lines = [f"{result['episodes']} episodes of {result['recording']}, outcomes from the exact labels",
+             "", "| policy | success % | handover % | false release % | drop % | missed % (of pulls) | held % | "
+             "median latency s | McNemar p on success vs gmm-bayes |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for name, s in result["summaries"].items():
+        test = result["mcnemar_vs_gmm_bayes"].get(name)
+        p = "—" if test is None else f"{test['success']['p']:.2g} ({test['success']['policy_only']} vs " \
+                                     f"{test['success']['reference_only']})"
+        latency = "—" if s["latency_median_s"] is None else f"{s['latency_median_s']:.2f}"
+        lines.append(f"| {name} | {_cell(s['success_rate'])} | {_cell(s['handover_rate'])} | "
+                     f"{_cell(s['false_release_rate'])} | {_cell(s['drop_rate'])} | {_cell(s['missed_handover_rate'])} | "
+                     f"{_cell(s['held_rate'])} | {latency} | {p} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="policies scored on a labelled recording of a suite")
+    parser.add_argument("--recording", type=Path, required=True, help="a labelled recording (handover record --suite S)")
+    parser.add_argument("--policy", required=True, help="comma-separated policy names (as handover eval's, and oracle)")
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+    try:
+        result = evaluate_labelled(args.recording, [p for p in args.policy.split(",") if p], args.out)
+    except (ValueError, OSError) as err:
+        print(f"eval.labelled: {err}", file=sys.stderr)
+        return 2
+    print(markdown(result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
