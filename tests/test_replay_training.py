@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 import yaml
 
 from handover_gym import replay
@@ -186,6 +187,23 @@ def test_a_run_on_recordings_keeps_the_checkpoint_of_best_decided_score_with_its
     assert agent.threshold == best["threshold"]
 
 
+@pytest.mark.parametrize("normalize", [True, False])
+def test_the_asymmetric_critic_standardises_only_when_normalize_is_on(dataset, validation, tmp_path, normalize):
+    """The asymmetric critic's extractor also standardises the actor's columns; with ``normalize``
+    off it passes them as they are (else the no-normalisation ablation changes nothing)."""
+    from train.config import load_config
+    from train.train import build_model, make_replay_vec_env, replay_training_set
+
+    dataset.save(tmp_path / "train.pkl")
+    hyperparams, settings = load_config("ppo", _replay_config("ppo", tmp_path, str(tmp_path / "train.pkl"), validation,
+                                                              normalize=normalize))
+    training_set = replay_training_set(settings, hyperparams.get("env_kwargs") or {})
+    env = make_replay_vec_env(hyperparams, settings, 0, training_set)
+    standardize = build_model("ppo", hyperparams, settings, env, 0, training_set).policy.features_extractor.standardize
+    identity = bool(torch.all(standardize.mean == 0) and torch.all(standardize.std == 1))
+    assert identity is not normalize
+
+
 def test_replay_settings_are_checked_before_anything_runs(tmp_path, validation):
     from train.config import load_config
     from train.train import replay_training_set
@@ -269,12 +287,14 @@ def test_the_driver_trains_the_replay_configs_and_ablates_their_items(tmp_path):
     assert _algos("ppo,dqn,qr-dqn,recurrent-ppo", "replay") == ["ppo", "dqn", "qr-dqn", "recurrent-ppo"]
     with pytest.raises(ValueError, match="qr-dqn"):
         _algos("qr-dqn", "real")
-    configs = ablation_configs("ppo", tmp_path, "replay")
-    assert list(configs) == list(REPLAY_ABLATIONS)
+    configs = ablation_configs("ppo", tmp_path / "ppo", "replay")
     _, full = load_config("ppo", configs["full"])
-    assert full["replay_dataset"] and full["replay_shaping"] == "exact" and full["asymmetric_critic"]
-    changed = {variant: {k for k, v in load_config("ppo", path)[1].items() if v != full[k]}
+    assert full["replay_dataset"] and full["replay_shaping"] == "none" and full["asymmetric_critic"]
+    changed = {variant: {k: v for k, v in load_config("ppo", path)[1].items() if v != full[k]}
                for variant, path in configs.items() if variant != "full"}
-    assert changed == {"no-shaping": {"replay_shaping"}, "receiver-can-carry-label": {"replay_shaping"},
-                       "no-asymmetric-critic": {"asymmetric_critic"}, "no-normalisation": {"normalize"},
-                       "500-episodes": {"replay_episodes"}}
+    assert changed == {"exact-shaping": {"replay_shaping": "exact"},
+                       "receiver-can-carry-label": {"replay_shaping": "receiver-can-carry"},
+                       "no-asymmetric-critic": {"asymmetric_critic": False}, "no-normalisation": {"normalize": False},
+                       "500-episodes": {"replay_episodes": 500}}  # no-shaping is PPO's full config: left out
+    configs = ablation_configs("dqn", tmp_path / "dqn", "replay")
+    assert set(configs) == set(REPLAY_ABLATIONS) - {"exact-shaping", "no-asymmetric-critic"}  # DQN: exact, no critic

@@ -60,6 +60,7 @@ if __package__ in (None, ""):  # run as a script: python train/driver.py
 from handover_gym.run_files import LOCK_HOLDER_FILE, run_lock
 from train import ENV_ID
 from train.agents import SB3_ALGOS
+from train.config import load_config
 from train.train import BEST_FILE, CONFIG_DIR, INFO_FILE, TRAIN_SECTION, parse_seeds, train
 
 CONFIGS = {"ppo": CONFIG_DIR / "ppo.yml", "dqn": CONFIG_DIR / "dqn_release_time.yml",
@@ -103,7 +104,10 @@ def _setting(key: str, value):
     return change
 
 
+# the shaping items set each potential in turn (the configs differ: PPO's trains unshaped, the
+# others on the exact label); a variant that leaves its algorithm's config as it is is left out
 REPLAY_ABLATIONS = {"full": None, "no-shaping": _setting("replay_shaping", "none"),
+                    "exact-shaping": _setting("replay_shaping", "exact"),
                     "receiver-can-carry-label": _setting("replay_shaping", "receiver-can-carry"),
                     "no-asymmetric-critic": _setting("asymmetric_critic", False),
                     "no-normalisation": _setting("normalize", False),
@@ -286,7 +290,8 @@ def report(out: Path, references: dict[str, float]) -> dict:
 
 def ablation_configs(algo: str, out: Path, config_set: str = "real") -> dict[str, Path]:
     """``{variant: config path}``: the algorithm's config, and each of the set's ablation items
-    (``CONFIG_SETS``: ``ABLATIONS``, ``REPLAY_ABLATIONS``) removed."""
+    (``CONFIG_SETS``: ``ABLATIONS``, ``REPLAY_ABLATIONS``) removed; an item that changes nothing
+    in this algorithm's config (its setting already so) is left out."""
     base, items = CONFIG_SETS[config_set]
     configs = {}
     for variant, remove in items.items():
@@ -296,6 +301,9 @@ def ablation_configs(algo: str, out: Path, config_set: str = "real") -> dict[str
         path = out / "configs" / f"{variant}.yml"
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(yaml.safe_dump(data))
+        if remove is not None and load_config(algo, path) == load_config(algo, configs["full"]):
+            path.unlink()  # the item is already so in this algorithm's config
+            continue
         configs[variant] = path
     return configs
 

@@ -253,6 +253,8 @@ def build_model(algo: str, hyperparams: dict, settings: dict, env, seed: int, tr
             env_kwargs = hyperparams.get("env_kwargs") or {}
             mean, std = recorded_statistics(training_set.episodes[:settings["normalize_episodes"]], frames,
                                             env_kwargs.get("observation", "features"), env_kwargs.get("window", 5))
+        if not settings["normalize"]:  # the asymmetric critic's extractor alone: it passes the observation as it is
+            mean, std = [0.0] * len(mean), [1.0] * len(std)
         policy_kwargs["features_extractor_kwargs"] = {"mean": mean, "std": std}
         policy_kwargs["features_extractor_class"] = Standardize
     if settings["asymmetric_critic"]:

@@ -24,4 +24,5 @@ handover_train:
   checkpoint_freq: 100000
   replay_dataset: recordings/train-a.pkl
   validation_dataset: recordings/validation.pkl
-  replay_shaping: exact    # the potential is the exact label: what a release now earns, latency included
+  replay_shaping: none     # no shaping: in the ablation (seed 0, 1M steps) the exact label's potential
+                           # gave 0.885 decided validation success, none 0.925 (docs/policies.md)
