@@ -136,7 +136,7 @@ def test_the_decided_score_from_labels_equals_the_one_from_played_branches(datas
 
 
 def test_selection_reads_only_a_recording_of_the_validation_suite(dataset, validation, tmp_path):
-    from train.replay_selection import load_validation
+    from train.episodes import load_validation
 
     assert [e.seed for e in load_validation(validation, 2)] == [0, 1]
     dataset.save(tmp_path / "other.pkl")

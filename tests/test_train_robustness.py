@@ -62,17 +62,20 @@ def _pool_workers() -> list[psutil.Process]:
 
 
 def _kill_workers(stop: threading.Event, ready, keep_killing: bool, killed: list) -> None:
-    """Once ``ready()`` and ``KILL_DELAY_S`` later, SIGKILL a pool worker (once, or every time)."""
+    """Once ``ready()`` and ``KILL_DELAY_S`` later, SIGKILL a pool worker (once), or every pool
+    worker every time (``keep_killing``: killing one of two left the task's worker alive when it
+    was the idle one, and on a quiet machine the evaluation then finished)."""
     while not stop.is_set():
         workers = _pool_workers()
         if workers and ready():
             time.sleep(KILL_DELAY_S)
-            try:
-                workers[0].send_signal(signal.SIGKILL)
-            except psutil.NoSuchProcess:
-                continue
-            killed.append(workers[0].pid)
-            if not keep_killing:
+            for worker in workers if keep_killing else workers[:1]:
+                try:
+                    worker.send_signal(signal.SIGKILL)
+                except psutil.NoSuchProcess:
+                    continue
+                killed.append(worker.pid)
+            if killed and not keep_killing:
                 return
         time.sleep(0.05)
 

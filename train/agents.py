@@ -110,7 +110,7 @@ class AgentPolicy:
                                                     episode_start=self.episode_start, deterministic=True)
             self.episode_start = np.zeros((1,), dtype=bool)
             return int(action)
-        return int(self._scores(torch.from_numpy(observation[None])).argmax())
+        return int(self.action_values(torch.from_numpy(observation[None])).argmax())
 
     def release_score(self, observation: np.ndarray) -> float:
         """pi(release | observation) (PPO, RecurrentPPO) or Q(release) - Q(hold) (DQN); advances the
@@ -126,12 +126,12 @@ class AgentPolicy:
             self.state = tuple(s.numpy() for s in state)  # as predict keeps it
             self.episode_start = np.zeros((1,), dtype=bool)
             return float(distribution.distribution.probs[0, 1])
-        scores = self._scores(x)[0]
+        scores = self.action_values(x)[0]
         if self.value_based:
             return float(scores[1] - scores[0])
         return float(torch.softmax(scores, 0)[1])
 
-    def _scores(self, observation: torch.Tensor) -> torch.Tensor:
+    def action_values(self, observation: torch.Tensor) -> torch.Tensor:
         """PPO's action logits, DQN's Q-values or QR-DQN's mean quantiles (its Q-values) of a batch
         of observations."""
         policy = self.model.policy

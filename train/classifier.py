@@ -43,7 +43,7 @@ from handover_gym.env import ShadowHandoverEnv
 from handover_gym.observations import FEATURES_DIM
 from handover_gym import replay
 from handover_gym.replay import RecordedEpisode
-from train.episodes import recorded_validation, summarize
+from train.episodes import labelled_status, load_validation, recorded_validation, summarize
 
 FRAMES = 4  # as the PPO and DQN configs' frame_stack: the same information
 HIDDEN = 64
@@ -313,10 +313,8 @@ def choose_rule(policy: ClassifierPolicy, validation_episodes: int) -> dict:
 
 
 def choose_rule_by_labels(policy: ClassifierPolicy, validation: list[RecordedEpisode]) -> dict:
-    """``choose_rule`` on a recording of the validation suite (``train.replay_selection.load_validation``):
+    """``choose_rule`` on a recording of the validation suite (``train.episodes.load_validation``):
     each rule's release read from the episodes' exact labels instead of played branches."""
-    from train.replay_selection import labelled_status
-
     probabilities = [score_trace(episode, policy.reset, policy.probability) for episode in validation]
     scores = {}
     for rule in [(t, c) for t in THRESHOLDS for c in CONFIRMS]:
@@ -351,8 +349,6 @@ def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: 
     if validation_dataset is None:
         rule = choose_rule(policy, validation_episodes)
     else:
-        from train.replay_selection import load_validation
-
         rule = choose_rule_by_labels(policy, load_validation(validation_dataset, validation_episodes))
     source = {"data": "recorded, exact labels", "dataset": [str(f) for f in dataset]} if dataset else \
         {"data": "rollouts, receiver_can_carry"}

@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 from collections import Counter
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -102,3 +103,32 @@ def summarize(statuses: Sequence[str]) -> dict:
     counts, n = Counter(statuses), len(statuses)
     return {"success_rate": sum(counts[s] for s in SUCCESS_STATUSES) / n,
             "handover_rate": counts["handover"] / n, "statuses": dict(counts), "episodes": n}
+
+
+def load_validation(path: Path | str, episodes: int, env_kwargs: dict | None = None) -> list[replay.RecordedEpisode]:
+    """The first ``episodes`` episodes of a recording of the ``validation`` suite (``handover
+    record --suite validation``) with the physics of ``env_kwargs`` (the config's), with labels;
+    any other file is a ValueError naming it."""
+    if not Path(path).is_file():
+        raise ValueError(f"handover_train.validation_dataset: no recording at {path} (make it with handover record "
+                         f"--suite validation --out {path})")
+    dataset = replay.Dataset.load(path)
+    physics = replay.physics_kwargs(env_kwargs or {})
+    if dataset.env_kwargs != physics:
+        raise ValueError(f"{path}: recorded with {dataset.env_kwargs}, the config's physics are {physics}")
+    scenarios = validation_scenarios(episodes=episodes)
+    if len(dataset.episodes) < episodes:
+        raise ValueError(f"{path}: holds {len(dataset.episodes)} episodes, selection needs the first {episodes} "
+                         "of validation (handover record --suite validation)")
+    for i, (episode, scenario) in enumerate(zip(dataset.episodes, scenarios)):
+        if episode.sampled or episode.seed != SELECTION_SEED + i or episode.scenario != scenario.to_dict():
+            raise ValueError(f"{path}: episode {i} is not validation's episode {i} with seed {SELECTION_SEED + i}; "
+                             "selection may read only the validation suite (handover record --suite validation)")
+        if episode.labels is None:
+            raise ValueError(f"{path}: episode {i} has no labels (record without --no-labels)")
+    return dataset.episodes[:episodes]
+
+
+def labelled_status(episode: replay.RecordedEpisode, step: int | None) -> str:
+    """The status of a release at ``step`` (None: never) from the episode's exact labels."""
+    return episode.end_status if step is None else str(episode.labels.status[step])

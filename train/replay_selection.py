@@ -17,7 +17,7 @@ success is best, not its argmax's.  At every selection point of a training run o
 4. keeps ``train.decision.best_threshold``'s choice.
 
 The recording is the one door's suite: ``load_validation`` refuses a file whose episodes are not
-``validation``'s first episodes with the selection seeds (``train.episodes``).
+``validation``'s first episodes with the selection seeds (both in ``train.episodes``).
 """
 
 from __future__ import annotations
@@ -32,33 +32,9 @@ from handover_gym import replay
 from train.agents import AgentPolicy
 from train.classifier import stacked_frames
 from train.decision import ARGMAX, best_threshold, candidates
-from train.episodes import SELECTION_SEED, summarize, validation_scenarios
+from train.episodes import labelled_status, load_validation, summarize
 
 BATCH_ROWS = 65_536  # observations per forward pass (about 32 MB of stacked features)
-
-
-def load_validation(path: Path | str, episodes: int, env_kwargs: dict | None = None) -> list[replay.RecordedEpisode]:
-    """The first ``episodes`` episodes of a recording of the ``validation`` suite (``handover
-    record --suite validation``) with the physics of ``env_kwargs`` (the config's), with labels;
-    any other file is a ValueError naming it."""
-    if not Path(path).is_file():
-        raise ValueError(f"handover_train.validation_dataset: no recording at {path} (make it with handover record "
-                         f"--suite validation --out {path})")
-    dataset = replay.Dataset.load(path)
-    physics = replay.physics_kwargs(env_kwargs or {})
-    if dataset.env_kwargs != physics:
-        raise ValueError(f"{path}: recorded with {dataset.env_kwargs}, the config's physics are {physics}")
-    scenarios = validation_scenarios(episodes=episodes)
-    if len(dataset.episodes) < episodes:
-        raise ValueError(f"{path}: holds {len(dataset.episodes)} episodes, selection needs the first {episodes} "
-                         "of validation (handover record --suite validation)")
-    for i, (episode, scenario) in enumerate(zip(dataset.episodes, scenarios)):
-        if episode.sampled or episode.seed != SELECTION_SEED + i or episode.scenario != scenario.to_dict():
-            raise ValueError(f"{path}: episode {i} is not validation's episode {i} with seed {SELECTION_SEED + i}; "
-                             "selection may read only the validation suite (handover record --suite validation)")
-        if episode.labels is None:
-            raise ValueError(f"{path}: episode {i} has no labels (record without --no-labels)")
-    return dataset.episodes[:episodes]
 
 
 def _scores_of(policy: AgentPolicy, logits: torch.Tensor) -> np.ndarray:
@@ -75,7 +51,7 @@ def score_traces(model, algo: str, episodes: list[replay.RecordedEpisode], obser
     if not policy.recurrent:
         stacked = np.concatenate([stacked_frames(s, policy.frames) for s in sequences]) if policy.frames > 1 \
             else np.concatenate(sequences)
-        scores = np.concatenate([_scores_of(policy, policy._scores(torch.from_numpy(stacked[a:a + BATCH_ROWS])))
+        scores = np.concatenate([_scores_of(policy, policy.action_values(torch.from_numpy(stacked[a:a + BATCH_ROWS])))
                                  for a in range(0, len(stacked), BATCH_ROWS)])
         return np.split(scores, np.cumsum([len(s) for s in sequences])[:-1])
     torch_policy = model.policy
@@ -98,11 +74,6 @@ def first_above(trace: np.ndarray, threshold: float) -> int | None:
     """The first step whose score exceeds ``threshold`` (the rule's release), or None."""
     above = np.flatnonzero(trace > threshold)
     return int(above[0]) if len(above) else None
-
-
-def labelled_status(episode: replay.RecordedEpisode, step: int | None) -> str:
-    """The status of a release at ``step`` (None: never) from the episode's exact labels."""
-    return episode.end_status if step is None else str(episode.labels.status[step])
 
 
 def decided_scores(episodes: list[replay.RecordedEpisode], traces: list[np.ndarray], thresholds) -> dict:
