@@ -72,12 +72,12 @@ from train.agents import load_model, shipped_path
 from train.selection import ValidationPool
 
 model = load_model("dqn", shipped_path("dqn"))
-with ValidationPool("dqn", 8, {"observation": "features"}, 2, floor_s=float(sys.argv[1]), factor=2.0,
+with ValidationPool("dqn", 40, {"observation": "features"}, 2, floor_s=float(sys.argv[1]), factor=2.0,
                     startup_s=float(sys.argv[2])) as pool:
-    expected = pool.statuses(model)  # warm: both workers up, each with its first task (of 4 episodes) played
+    expected = pool.statuses(model)  # warm: both workers up, the model loaded
     stopped = []
     def stop():
-        time.sleep(1.5)  # inside the second evaluation's tasks, one per worker
+        time.sleep(1.5)  # inside the second evaluation (40 episodes: 8 finished within 1.5 s on a quiet machine)
         worker = pool_workers(psutil.Process())[0]
         worker.send_signal(signal.SIGSTOP)
         stopped.append(worker.pid)
@@ -95,7 +95,7 @@ with ValidationPool("dqn", 8, {"observation": "features"}, 2, floor_s=float(sys.
 def test_a_stopped_validation_worker_is_killed_and_the_evaluation_finishes_with_every_episode_once():
     """Case 2 (validation pool); on main the evaluation waits for good."""
     result = run_child(VALIDATION_CHILD, str(VALIDATION_FLOOR_S), str(STARTUP_S))
-    assert result["stopped"] and result["episodes"] == 8 and result["equal"], result
+    assert result["stopped"] and result["episodes"] == 40 and result["equal"], result
     assert any("gave no answer" in w for w in result["warnings"]), result
     assert result["wall_s"] < result["bound_s"] + 60, result  # the bound, a new worker, its replayed task
 
