@@ -33,7 +33,7 @@ from eval.policies import make_policy
 from handover_gym import replay
 from handover_gym.observations import DEFAULT_WINDOW
 from handover_gym.scenarios import Scenario
-from train.episodes import SUCCESS_STATUSES
+from train.episodes import SUCCESS_STATUSES, labelled_status
 
 STATUSES = ("handover", "false_release", "drop", "missed_handover", "over_force", "held", "truncated")
 REFERENCE = "gmm-bayes"
@@ -52,7 +52,7 @@ def labelled_records(episodes: list[replay.RecordedEpisode], name: str, env_kwar
             k = episode.oracle_step()
         else:
             k = release_step(policy, episode.observations(mode, window), lambda action: bool(int(action)))
-        status = episode.end_status if k is None else str(episode.labels.status[k])
+        status = labelled_status(episode, k)
         latency = None if k is None or np.isnan(episode.labels.latency_s[k]) else float(episode.labels.latency_s[k])
         records.append({"index": episode.index, "policy": name, "status": status, "release_step": k,
                         "latency_s": latency, "has_pull": Scenario.from_dict(episode.scenario).pull is not None})
