@@ -13,8 +13,9 @@
     handover paper --out DIR                       the main job: the paper experiment and its report
     handover train --algo ppo --seed 0 --out DIR   train a learned agent (train/train.py; classifier too)
     handover compare --out DIR                     agents against every baseline on the held-out suites
-    handover record --suite NAME --out FILE.pkl    never-release recordings with snapshots and exact labels
-    handover replay-check --out DIR                the labels against full plays on sampled pairs
+    handover record --suite NAME --out FILE.h5     never-release recordings with snapshots and exact labels
+    handover replay-check --out DIR [--dense]      the labels against full plays (sampled pairs, or every pull step)
+    handover export-minari --recording FILE.h5 --dataset-id ID   a recording as a Minari dataset
 
 Parsing is argparse's; each subcommand's work lives in its own module.  ``--version N`` (figure,
 bench, holding, sensor-report, paper) picks the world's version, default the env's latest.
@@ -174,14 +175,21 @@ def _record(args: argparse.Namespace) -> dict:
 
     return record_command(args.out, suite=args.suite, episodes=args.episodes, seed=args.seed, stride=args.stride,
                           first=args.first, labels=not args.no_labels, workers=args.workers,
-                          snapshots=not args.no_snapshots, progress=True)
+                          snapshots=not args.no_snapshots, progress=True, overwrite=args.overwrite,
+                          backend=args.backend, address=args.address)
+
+
+def _export_minari(args: argparse.Namespace) -> dict:
+    from eval.minari_export import export_minari
+
+    return export_minari(args.recording, args.dataset_id, args.observation, args.window)
 
 
 def _replay_check(args: argparse.Namespace) -> dict:
     from eval.replay_check import check_labels
 
-    return check_labels(args.out, tuple(s.strip() for s in args.suites.split(",")), args.episodes,
-                        args.steps_per_episode, args.seed)
+    return check_labels(args.out, tuple(s.strip() for s in args.suites.split(",") if s.strip()), args.episodes,
+                        args.steps_per_episode, args.seed, dense=args.dense)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -234,20 +242,39 @@ def build_parser() -> argparse.ArgumentParser:
                         "(episode i with seed i, as the harness plays it)")
     source.add_argument("--episodes", type=int, help="N episodes drawn by the env (training distribution), "
                         "seeds --seed .. --seed + N - 1")
-    rec.add_argument("--seed", type=int, default=0, help="with --episodes: the first seed (default 0)")
+    rec.add_argument("--seed", type=int, default=None, help="with --episodes: the first seed (default 0)")
     rec.add_argument("--first", type=int, default=None, help="with --suite: only its first N episodes")
     rec.add_argument("--stride", type=int, default=20, help="steps between snapshots (default 20)")
     rec.add_argument("--no-labels", action="store_true", help="skip the release labels (replay.label)")
     rec.add_argument("--no-snapshots", action="store_true", help="drop the snapshots once labelled (a training "
                      "set: observations and labels, about a third of the size; no release can be replayed)")
-    rec.add_argument("--workers", type=int, default=1, help="recording processes (default 1; capped at the cores)")
-    rec.add_argument("--out", type=Path, required=True, help="the recording file (.pkl)")
+    rec.add_argument("--workers", type=int, default=None, help="recording processes (default 1; capped at the cores), "
+                     "or with --backend ray the actors (default: one per CPU of the cluster)")
+    rec.add_argument("--backend", choices=("local", "ray"), default="local",
+                     help="local processes (default) or a Ray cluster (needs the 'distributed' extra)")
+    rec.add_argument("--address", default=None, help="with --backend ray: a running cluster's address (default: a "
+                     "local Ray instance)")
+    rec.add_argument("--overwrite", action="store_true", help="replace an existing recording (kept whole until the "
+                     "new one is written), or start a partial one anew")
+    rec.add_argument("--out", type=Path, required=True, help="the recording file (.h5; HDF5, data only; a killed "
+                     "record resumes from OUT.parts/ when run again)")
     rec.set_defaults(run=_record)
-    chk = sub.add_parser("replay-check", help="release labels against full plays on sampled (episode, step) pairs")
-    chk.add_argument("--out", type=Path, required=True, help="output directory (pairs.jsonl, replay_check.json)")
+    mnr = sub.add_parser("export-minari", help="a labelled recording as a Minari dataset (offline RL)")
+    mnr.add_argument("--recording", type=Path, required=True, help="a labelled recording (handover record)")
+    mnr.add_argument("--dataset-id", required=True, help="the Minari dataset id, e.g. handover/validation-v0")
+    mnr.add_argument("--observation", default="features", help="the observation mode stored (default features)")
+    mnr.add_argument("--window", type=int, default=5, help="its window (default 5)")
+    mnr.set_defaults(run=_export_minari)
+    chk = sub.add_parser("replay-check", help="release labels against full plays on sampled (episode, step) pairs, "
+                         "or on every step of each episode's pull (--dense)")
+    chk.add_argument("--out", type=Path, required=True,
+                     help="output directory (pairs.jsonl or dense.jsonl, replay_check.json)")
+    chk.add_argument("--dense", action="store_true", help="play every release step of each drawn episode's pull "
+                     "(from the step before its onset to the end) against its label; misses per suite and episode")
     chk.add_argument("--suites", default="validation,test")
     chk.add_argument("--episodes", type=int, default=100, help="episodes drawn per suite (default 100)")
-    chk.add_argument("--steps-per-episode", type=int, default=10, help="release steps drawn per episode (default 10)")
+    chk.add_argument("--steps-per-episode", type=int, default=10,
+                     help="release steps drawn per episode (default 10; not used with --dense)")
     chk.add_argument("--seed", type=int, default=0)
     chk.set_defaults(run=_replay_check)
     col = sub.add_parser("collect", help="labelled GMM training data from never-release rollouts")

@@ -131,8 +131,9 @@ class _EpisodeRunner:
 #
 # Until a policy releases, its episode is the never-release rollout (``handover_gym.replay``).  So
 # for one episode of a suite: record it once (observations, snapshots), let every policy act on the
-# recorded observation sequence (a stateful policy runs over it as over the env's: ``reset`` then one
-# ``act`` per observation), and play only each policy's release, from the nearest snapshot.  A
+# recorded observation sequence (``release_step``: a stateful policy runs over it as over the env's,
+# ``reset`` then one ``act`` per observation; PPO, DQN, QR-DQN and the classifier score it in one
+# batched pass with the same bits), and play only each policy's release, from the nearest snapshot.  A
 # policy that never releases ends with the recorded end.  Every record equals ``run_episode``'s
 # for the same policy, scenario and seed (status, every outcome figure, truncation, steps); only
 # ``wall_s`` differs: the policy's scoring and branch, plus its share of the recording (the
@@ -152,12 +153,21 @@ def policy_label(name: str) -> str:
     return f"{name} (privileged)" if name == ORACLE else name
 
 
-def release_step(policy, observations, validate: Callable[[object], bool]) -> int | None:
-    """The first step at which ``policy`` (reset here) releases on ``observations`` (None: never);
-    each action is checked by ``validate`` (the env's own check: a bad action raises as in play)."""
-    policy.reset()
-    for k in range(len(observations) - 1):  # the last observation is the episode's end: no action
-        if validate(policy.act(observations[k])):
+def release_step(policy, observations) -> int | None:
+    """The first step at which ``policy`` releases on an episode's ``observations`` (None: never).
+
+    A ``batchable`` policy (PPO, DQN, QR-DQN, the classifier: ``train.batch_invariant``) gives its
+    actions over the whole sequence in one batched pass (``actions_over``), the bits of its ``act``;
+    any other is reset and acts observation by observation up to its release.  Each action is read
+    by the env's own rule (``ShadowHandoverEnv.is_release``: a bad action raises as in play)."""
+    steps = len(observations) - 1  # the last observation is the episode's end: no action
+    if getattr(policy, "batchable", False):
+        actions = policy.actions_over(observations[:steps])
+    else:
+        policy.reset()
+        actions = (policy.act(observations[k]) for k in range(steps))
+    for k, action in enumerate(actions):
+        if ShadowHandoverEnv.is_release(action):
             return k
     return None
 
@@ -198,7 +208,7 @@ class ReplayRunner:
                 replay.label(self.env, episode)
                 k = episode.oracle_step()
             else:
-                k = release_step(self.policies[name], observations, self.env.is_release)
+                k = release_step(self.policies[name], observations)
             branch = replay.play_release(self.env, episode, k)
             records.append(branch_record(branch, name, index, seed, episode.scenario,
                                          share_s + time.perf_counter() - started))

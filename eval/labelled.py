@@ -14,7 +14,7 @@ GMM-Bayes on success, false release and drop (``eval.compare.mcnemar_exact``).  
 the branch's peak force, drop cause or the person's load share (those need the branch played:
 ``handover eval``, which plays only the release from the recording's snapshots).
 
-    python -m eval.labelled --recording recordings/test.pkl --policy gmm-bayes,oracle,dqn:RUN/best.zip --out DIR
+    python -m eval.labelled --recording recordings/test.h5 --policy gmm-bayes,oracle,dqn:RUN/best.zip --out DIR
 """
 
 from __future__ import annotations
@@ -30,8 +30,9 @@ import numpy as np
 from eval.compare import mcnemar_exact
 from eval.harness import ORACLE, rate_with_ci, release_step
 from eval.policies import make_policy
-from handover_gym import replay
-from handover_gym.observations import DEFAULT_WINDOW
+from handover_gym import recording_file, replay
+from handover_gym.observations import DEFAULT_WINDOW, ObservationBuilder
+from handover_gym.run_files import file_sha256
 from handover_gym.scenarios import Scenario
 from train.episodes import SUCCESS_STATUSES, labelled_status
 
@@ -51,7 +52,7 @@ def labelled_records(episodes: list[replay.RecordedEpisode], name: str, env_kwar
         if policy is None:
             k = episode.oracle_step()
         else:
-            k = release_step(policy, episode.observations(mode, window), lambda action: bool(int(action)))
+            k = release_step(policy, episode.observations(mode, window))
         status = labelled_status(episode, k)
         latency = None if k is None or np.isnan(episode.labels.latency_s[k]) else float(episode.labels.latency_s[k])
         records.append({"index": episode.index, "policy": name, "status": status, "release_step": k,
@@ -72,22 +73,28 @@ def summary_of(records: list[dict]) -> dict:
     return entry
 
 
-def evaluate_labelled(recording: Path | str, policy_names: list[str], out: Path | str) -> dict:
-    """Every policy on the recording; ``OUT/labelled.json`` (records, summaries, McNemar against
-    GMM-Bayes when it is among the policies) and ``OUT/labelled.md``."""
-    dataset = replay.Dataset.load(recording)
+def evaluate_labelled(recording: Path | str, policy_names: list[str], out: Path | str, observation: str = "features",
+                      window: int = DEFAULT_WINDOW) -> dict:
+    """Every policy on the recording, seeing the ``observation`` mode with ``window`` (a recording
+    serves every mode); ``OUT/labelled.json`` (records, summaries, McNemar against GMM-Bayes when
+    it is among the policies, the recording's path and sha256) and ``OUT/labelled.md``."""
+    if not policy_names:
+        raise ValueError("policy: names no policy (comma-separated names, e.g. gmm-bayes,oracle)")
+    ObservationBuilder(observation, window)  # a bad mode or window is a ValueError naming it, before any work
+    dataset = recording_file.load(recording)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     records, summaries, costs = [], {}, {}
     for name in policy_names:
         started = time.process_time()
-        mine = labelled_records(dataset.episodes, name, dataset.env_kwargs)
+        mine = labelled_records(dataset.episodes, name, {"observation": observation, "window": window})
         costs[name] = time.process_time() - started
         records += mine
         summaries[name] = summary_of(mine)
     tests = {name: mcnemar_exact(records, name, REFERENCE) for name in policy_names
              if REFERENCE in policy_names and name != REFERENCE}
-    result = {"recording": str(recording), "episodes": len(dataset.episodes), "summaries": summaries,
+    result = {"recording": str(recording), "recording_sha256": file_sha256(recording),
+              "observation": observation, "window": window, "episodes": len(dataset.episodes), "summaries": summaries,
               "mcnemar_vs_gmm_bayes": tests, "cpu_s_per_policy": costs, "records": records}
     (out / "labelled.json").write_text(json.dumps(result, indent=1) + "\n")
     (out / "labelled.md").write_text(markdown(result) + "\n")
@@ -117,10 +124,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="policies scored on a labelled recording of a suite")
     parser.add_argument("--recording", type=Path, required=True, help="a labelled recording (handover record --suite S)")
     parser.add_argument("--policy", required=True, help="comma-separated policy names (as handover eval's, and oracle)")
+    parser.add_argument("--observation", default="features", help="the observation mode the policies see (default features)")
+    parser.add_argument("--window", type=int, default=DEFAULT_WINDOW, help=f"its window (default {DEFAULT_WINDOW})")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
     try:
-        result = evaluate_labelled(args.recording, [p for p in args.policy.split(",") if p], args.out)
+        result = evaluate_labelled(args.recording, [p.strip() for p in args.policy.split(",") if p.strip()], args.out,
+                                   args.observation, args.window)
     except (ValueError, OSError) as err:
         print(f"eval.labelled: {err}", file=sys.stderr)
         return 2

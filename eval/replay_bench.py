@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from handover_gym.recording_file import load
 from handover_gym.replay import Dataset
 from handover_gym.replay_env import ReplayHandoverEnv, ReplayVectorEnv
 
@@ -57,4 +58,4 @@ def replay_env_rates(dataset: Dataset, num_envs: int = NUM_ENVS, seconds: float 
 
 
 if __name__ == "__main__":
-    print(json.dumps(replay_env_rates(Dataset.load(sys.argv[1])), indent=2))
+    print(json.dumps(replay_env_rates(load(sys.argv[1])), indent=2))

@@ -23,6 +23,6 @@ register(id="handover_gym/ShadowHandover-v1", entry_point="handover_gym.env:Shad
 register(id="handover_gym/ShadowHandover-v2", entry_point="handover_gym.env:ShadowHandoverEnv",
          kwargs={"version": 2}, disable_env_checker=True)
 # Issue 23: the release decision over recorded episodes (``handover record``), no physics:
-# gym.make("handover_gym/ReplayHandover-v0", dataset="recording.pkl").
+# gym.make("handover_gym/ReplayHandover-v0", dataset="recording.h5").
 register(id="handover_gym/ReplayHandover-v0", entry_point="handover_gym.replay_env:ReplayHandoverEnv",
          disable_env_checker=True)

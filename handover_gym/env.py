@@ -236,6 +236,7 @@ class ShadowHandoverEnv(gym.Env):
         self.controller_name, self.force_source_name = controller, force_source
         self.noise_scale, self.patience_s, self.force_limit_N = float(noise_scale), float(patience_s), float(force_limit_N)
         self.version, self._world_version = version, world
+        self.grasp_bank_size = grasp_bank_size
         self.sampler = _spec_from(SamplerRanges, sampler, "sampler", self._world_version.sampler)
         self.reward_spec = _spec_from(RewardSpec, reward, "reward")
         self.observations = ObservationBuilder(observation, window)
@@ -274,7 +275,7 @@ class ShadowHandoverEnv(gym.Env):
             raise ResetNeeded("call reset() before step()")
         if self._finished:
             raise ResetNeeded("the episode has ended (terminated or truncated): call reset() before step()")
-        release = self._validate_action(action)
+        release = self.is_release(action)
         session, tracker = self._session, self._tracker
         if release and session.released_at_s is None:
             session.release()
@@ -327,9 +328,19 @@ class ShadowHandoverEnv(gym.Env):
         """The reward an episode ending with ``status`` (and, for a handover, ``latency_s``) earns."""
         return self._reward(status, latency_s)
 
-    def is_release(self, action) -> bool:
-        """Whether ``action`` releases; a bad action raises ValueError as ``step`` does."""
-        return self._validate_action(action)
+    @staticmethod
+    def is_release(action) -> bool:
+        """Whether ``action`` releases: 0 holds, 1 releases (a Python or numpy integer, or a bool);
+        anything else raises ValueError, as ``step`` does (the rule needs no env:
+        ``ShadowHandoverEnv.is_release(action)``)."""
+        if type(action) in _PLAIN_ACTION_TYPES and (action == 0 or action == 1):  # the common case, quickly
+            return bool(action)
+        value = np.asarray(action)
+        if value.shape != () or not (np.issubdtype(value.dtype, np.integer) or value.dtype == np.bool_):
+            raise ValueError(f"action must be an integer scalar in {{0, 1}} (0 hold, 1 release), got {action!r}")
+        if int(value) not in (0, 1):
+            raise ValueError(f"action must be 0 (hold) or 1 (release), got {int(value)}")
+        return bool(value)
 
     def prefill_grasp_bank(self) -> int:
         """Fill the bank with the grasps of every object the sampler can draw (or of ``object``),
@@ -378,16 +389,6 @@ class ShadowHandoverEnv(gym.Env):
             self._renderer = None
 
     # -- helpers ------------------------------------------------------------------------------
-    def _validate_action(self, action) -> bool:
-        if type(action) in _PLAIN_ACTION_TYPES and (action == 0 or action == 1):  # the common case, quickly
-            return bool(action)
-        value = np.asarray(action)
-        if value.shape != () or not (np.issubdtype(value.dtype, np.integer) or value.dtype == np.bool_):
-            raise ValueError(f"action must be an integer scalar in {{0, 1}} (0 hold, 1 release), got {action!r}")
-        if int(value) not in (0, 1):
-            raise ValueError(f"action must be 0 (hold) or 1 (release), got {int(value)}")
-        return bool(value)
-
     def _scenario_from(self, options: dict | None) -> Scenario | None:
         """The scenario of ``reset``'s options, checked; None when it is to be sampled."""
         options = {} if options is None else options

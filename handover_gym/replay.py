@@ -8,9 +8,10 @@ up to its release step ``k``, then that release's branch.  This module holds:
   inputs of every observation mode (``forces``: ᴮf and ᴱf as the observation window holds them,
   float64; ``raw``: the tared BioTac counts over ``COUNT_SCALE``, float32, exactly the ``raw``
   observation's values), the ``info`` ground truth of every step, the never-release end, and
-  ``snapshot.Snapshot``s every ``stride`` steps (zlib-compressed pickles).
+  ``snapshot.Snapshot``s every ``stride`` steps.
   ``observations(mode, window)`` rebuilds the observation sequence of any mode and window with
-  the env's own ``ObservationBuilder``: equal to the env's, bit for bit.
+  the env's own ``ObservationBuilder``: equal to the env's, bit for bit.  Its snapshots are
+  ``snapshot.to_bytes`` blobs (data only, ``state_codec``).
 - ``play_release``: the episode of a policy that releases at step ``k`` (acts 1 on observation
   ``k``, observation 0 being reset's), played from the nearest snapshot at or before ``k``: the
   same steps, outcome and reward as a full play.
@@ -19,11 +20,13 @@ up to its release step ``k``, then that release's branch.  This module holds:
   and around every change of the ground truth: the pull's onset, ``receiver_can_carry``, the events
   in progress) and each grid interval whose ends differ is bisected until its change point is
   between two adjacent played steps.  Latency and reward within a segment follow from the status
-  and the release time, with the env's own arithmetic.  A segment shorter than the grid that
-  starts and ends inside one grid interval would be missed; ``eval.replay_check`` measures how
-  often that happens against full plays.
-- ``Dataset``: recorded episodes with the env arguments that made them, written to and read from
-  one file (``save``/``load``; format below).
+  and the release time, with the env's own arithmetic.  Where the outcome is a race rather than a
+  function of the ground truth (a pull the receiver cannot yet carry: ``_uncarried_pull_steps``)
+  every step is played.  Elsewhere a segment shorter than the grid that starts and ends inside
+  one grid interval would be missed; ``handover replay-check --dense`` plays every step of every
+  pull against the labels (docs/harness.md: no miss on the suites it was run on).
+- ``Dataset``: recorded episodes with the env arguments that made them; its file (HDF5, data
+  only, the world's fingerprint, checked on load) is ``recording_file``'s.
 
 Which env arguments a recording fixes (``PHYSICS_KWARGS``): everything that changes what happens
 (version, controller, force source, noise, patience, force limit, rewards, grasp bank, object,
@@ -32,31 +35,21 @@ sampler).  ``observation`` and ``window`` are not among them: a recording serves
 **Stride.**  A snapshot every ``DEFAULT_STRIDE`` = 20 steps (0.2 s): a branch then replays on
 average 9.5 hold steps before its release, against 20-100 steps after it (a handover is confirmed
 0.2 s after the object leaves the fingers, a false release after the fall or 1 s), and a
-snapshot (about 20 kB pickled, about 7 kB compressed) costs about 350 bytes per step.
-
-**File format** (``Dataset.save``): one pickle (protocol 5) of ``{"format": FORMAT, "env_kwargs":
-dict, "stride": int, "episodes": [RecordedEpisode, ...]}``; each episode's ``snapshots`` maps the
-step to a zlib-compressed pickle of its ``Snapshot``.  Pickle runs code when loaded: load only
-recordings you made.
+snapshot (about 8 kB compressed) costs about 400 bytes per step.
 """
 
 from __future__ import annotations
 
-import pickle
 import time
-import zlib
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from handover_gym import snapshot
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.observations import COUNT_SCALE, ObservationBuilder, observation_shape
-from handover_gym.run_files import write_atomically
 from handover_gym.scenarios import Scenario
 
-FORMAT = "handover_gym.replay/1"
 PHYSICS_KWARGS = ("object", "version", "controller", "force_source", "noise_scale", "sampler", "reward",
                   "patience_s", "force_limit_N", "grasp_bank_size")
 DEFAULT_STRIDE = 20
@@ -118,7 +111,7 @@ class RecordedEpisode:
     end_reward: float
     end_outcome: dict | None  # info["outcome"] of the last step (None when truncated)
     truncation_reason: str | None
-    snapshots: dict[int, bytes]  # step -> zlib(pickle(Snapshot))
+    snapshots: dict[int, bytes]  # step -> snapshot.to_bytes(Snapshot)
     record_wall_s: float
     record_cpu_s: float  # this process's CPU time of the recording (the wall time on a loaded machine is more)
     labels: Labels | None = None
@@ -135,7 +128,12 @@ class RecordedEpisode:
     def snapshot_at_or_before(self, k: int) -> snapshot.Snapshot | None:
         """The latest snapshot at a step <= ``k`` (None: reset is the latest)."""
         steps = [s for s in self.snapshots if s <= k]
-        return pickle.loads(zlib.decompress(self.snapshots[max(steps)])) if steps else None
+        if not steps:
+            return None
+        try:
+            return snapshot.from_bytes(self.snapshots[max(steps)])
+        except ValueError as err:  # state_codec.StateFormatError: a damaged snapshot in a file
+            raise ValueError(f"episode {self.index}: snapshot at step {max(steps)}: {err}") from None
 
     def observations(self, mode: str = "features", window: int = 5) -> np.ndarray:
         """(steps + 1, *observation_shape) float32: what the env in ``mode`` with ``window``
@@ -209,7 +207,7 @@ def record_episode(env: ShadowHandoverEnv, scenario: Scenario | None, seed: int,
             if terminated or truncated:
                 break
             if step % stride == 0:
-                snapshots[step] = zlib.compress(pickle.dumps(env.snapshot(step), protocol=5))
+                snapshots[step] = snapshot.to_bytes(env.snapshot(step))
     finally:
         env.start_recording(False)
     outcome = info.get("outcome")
@@ -263,20 +261,48 @@ def play_release(env: ShadowHandoverEnv, episode: RecordedEpisode, k: int | None
                   info.get("truncation_reason"), step, float(info["time_s"]), step - start)
 
 
+def _uncarried_pull_steps(episode: RecordedEpisode) -> set[int]:
+    """Every release step ``k`` of the pull (observation ``k`` or ``k + 1`` in the pull) at which
+    the receiver cannot carry the object (``receiver_can_carry`` False at ``k`` or ``k + 1``).
+
+    There a release's outcome is a race, not a function of the ground truth: the grip's vertical
+    hold is below the weight, so the released object slides in the person's grip, and it is a
+    handover when the person has carried it alone for ``HANDOVER_CONFIRM_S`` before it has slid
+    ``SLIP_OUT_M`` (a drop otherwise).  Who wins depends on how far the hold is below the weight
+    (v2: ``(1 + margin) · max(rise · W, |lift + pull_z|)``, which rises with the lift and falls
+    again as a tug of war's pull has a downward part) and on how the object leaves the opening
+    fingers (the load share flickers as fingertips lose contact while the person draws the object
+    out), so the status can change from one step to the next and back (measured on the
+    ``receivers`` suite: handover windows of 6 steps between two drops 24 steps apart, drops of
+    one step inside a handover segment).  Every such step is played."""
+    pull, carry = episode.pull_in_progress, episode.receiver_can_carry
+    race = (pull[:-1] | pull[1:]) & ~(carry[:-1] & carry[1:])
+    return {int(k) for k in np.flatnonzero(race)}
+
+
 def _truth_changes(episode: RecordedEpisode) -> set[int]:
-    """The steps next to a change of the ground truth (pull onset, ``receiver_can_carry``, the
-    events in progress): where a release's outcome may change."""
+    """The steps where a release's outcome may change: next to a change of the ground truth (pull
+    onset, ``receiver_can_carry``, the events in progress), and every step of the pull at which
+    the receiver cannot carry the object (``_uncarried_pull_steps``)."""
     changes = set()
     for series in (episode.pull_in_progress, episode.receiver_can_carry):
         changes.update(int(k) for k in np.flatnonzero(series[1:] != series[:-1]) + 1)
     changes.update(k for k in range(1, len(episode.active_events))
                    if episode.active_events[k] != episode.active_events[k - 1])
-    return {j for k in changes for j in (k - 1, k, k + 1)}
+    return {j for k in changes for j in (k - 1, k, k + 1)} | _uncarried_pull_steps(episode)
 
 
 def label(env: ShadowHandoverEnv, episode: RecordedEpisode, grid: int = LABEL_GRID) -> Labels:
     """The release labels of every step (module docstring), played on ``env`` (a
-    ``recording_env`` of the episode's arguments); stored in ``episode.labels`` and returned."""
+    ``recording_env`` of the episode's arguments); stored in ``episode.labels`` and returned.
+
+    Played: every ``grid`` steps, the last step, and ``_truth_changes``: ±1 step around every
+    change of the ground truth and every step of the pull at which the receiver cannot carry the
+    object (where the status can change from one step to the next and back,
+    ``_uncarried_pull_steps``); then each interval between played steps whose ends differ is
+    bisected.  A step inside an interval whose played ends agree takes their status unplayed
+    (``played`` False): exact as long as no segment starts and ends inside such an interval, which
+    ``eval.replay_check``'s dense mode measures (``docs/harness.md``)."""
     started, started_cpu = time.perf_counter(), time.process_time()
     n = episode.steps
     played: dict[int, Branch] = {}
@@ -319,27 +345,12 @@ def label(env: ShadowHandoverEnv, episode: RecordedEpisode, grid: int = LABEL_GR
 
 @dataclass
 class Dataset:
-    """Recorded episodes of one set of env arguments (``physics_kwargs``)."""
+    """Recorded episodes of one set of env arguments (``physics_kwargs``); ``recording_file.save``
+    and ``recording_file.load`` write and read its file."""
 
     env_kwargs: dict
     stride: int
     episodes: list[RecordedEpisode]
-
-    def save(self, path: Path | str) -> int:
-        """Write the dataset to ``path`` (atomically; format in the module docstring); its size in bytes."""
-        payload = pickle.dumps({"format": FORMAT, "env_kwargs": self.env_kwargs, "stride": self.stride,
-                                "episodes": [_without_cache(e) for e in self.episodes]}, protocol=5)
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        write_atomically(Path(path), payload)
-        return len(payload)
-
-    @classmethod
-    def load(cls, path: Path | str) -> Dataset:
-        with open(path, "rb") as f:
-            data = pickle.load(f)
-        if not isinstance(data, dict) or data.get("format") != FORMAT:
-            raise ValueError(f"{path}: not a {FORMAT} recording")
-        return cls(data["env_kwargs"], data["stride"], data["episodes"])
 
 
 def _without_cache(episode: RecordedEpisode) -> RecordedEpisode:
@@ -350,7 +361,7 @@ def _without_cache(episode: RecordedEpisode) -> RecordedEpisode:
 EPISODES_PER_TASK = 4  # a worker's task: a few episodes, so that long and short ones balance out
 
 
-class _Recorder:
+class Recorder:
     """A recording worker's runner (``record`` with workers): its recording env; plays a task
     ``[(index, scenario, seed)]`` into its recorded (and labelled) episodes."""
 
@@ -397,7 +408,7 @@ def record(scenarios: list[Scenario | None], seeds: list[int], env_kwargs: dict 
             progress(sum(len(e) for e in done.values()), len(items))
 
     if workers == 1:
-        recorder = _Recorder(kwargs, stride, with_labels, keep_snapshots)
+        recorder = Recorder(kwargs, stride, with_labels, keep_snapshots)
         try:
             for task, items_of_task in enumerate(tasks):
                 finished(task, recorder(items_of_task))
@@ -406,7 +417,7 @@ def record(scenarios: list[Scenario | None], seeds: list[int], env_kwargs: dict 
     else:
         from handover_gym.worker_pool import WorkerPool
 
-        pool = WorkerPool(_Recorder, (kwargs, stride, with_labels, keep_snapshots), min(workers, len(tasks)),
+        pool = WorkerPool(Recorder, (kwargs, stride, with_labels, keep_snapshots), min(workers, len(tasks)),
                           what="recording pool")
         try:
             pool.map(tasks, finished)

@@ -58,13 +58,14 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from handover_gym.observations import DEFAULT_WINDOW, observation_shape
+from handover_gym import recording_file
 from handover_gym.replay import TRUNCATED, Dataset, RecordedEpisode
 
 RESET_OPTION_KEYS = ("episode",)
 
 
 def _dataset(dataset: Dataset | str | Path) -> Dataset:
-    data = Dataset.load(dataset) if isinstance(dataset, (str, Path)) else dataset
+    data = recording_file.load(dataset) if isinstance(dataset, (str, Path)) else dataset
     if not isinstance(data, Dataset) or not data.episodes:
         raise ValueError("dataset must be a replay.Dataset (or its file) holding at least one episode")
     unlabelled = [e.index for e in data.episodes if e.labels is None]

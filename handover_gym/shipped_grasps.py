@@ -22,7 +22,10 @@ time, never change an episode.  ``tests/test_shipped_grasps.py`` fails when the 
 **What is guaranteed.**  On the machine that wrote the file a shipped grasp is bit for bit the one
 the bank would settle (the same code on the same start), so an episode is the same with or without
 the file.  On another machine the state is the file's: every machine starts its episodes from the
-same grasp, where settling anew would leave last-bit differences (measured: about 1e-13 in qpos).
+same grasp.  Settling anew would not: the settle is chaotic, so another machine's last bits move a
+grasp far beyond them (measured, issue 31: qpos 4.7e-7 to 2.5e-3 away from the file's, settled on
+MuJoCo 4.2.0 or under ``tests/nudge.py``'s 1-ulp nudge; episodes from such grasps 0.12 apart in
+the observations).  A grasp settled anew is still a valid grasp (``tests/test_shipped_grasps.py``).
 """
 
 from __future__ import annotations

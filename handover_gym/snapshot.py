@@ -27,7 +27,9 @@ A snapshot at step 0 is not needed: ``reset`` with the episode's seed and scenar
 env's methods use this module: ``start_recording`` (after ``reset``), ``snapshot(step)``, and
 ``restore_snapshot`` after a reset with the episode's seed and scenario (which builds the episode's
 objects: its person, force source, tracker).  Snapshots are plain data (numpy arrays, dicts,
-dataclasses) and pickle.
+a few of the package's dataclasses, ``SNAPSHOT_CLASSES``), stored by ``to_bytes`` and read back by
+``from_bytes`` through ``state_codec``: a snapshot in a file is data, and reading it runs no code
+from the file.
 """
 
 from __future__ import annotations
@@ -37,11 +39,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from handover_gym import state_codec
+from handover_gym.biotac import BioTacParams
+from handover_gym.scenarios import PerturbationEvent
+from handover_gym.sensing import ContactEstimate
+from handover_gym.session import HoldStats, SampleTruth
+
 MODEL_FIELDS = ("dof_frictionloss", "actuator_forcerange", "actuator_gainprm", "actuator_biasprm")
 # attributes that point to shared objects (restored through their own entries, or the world)
 _SESSION_SKIP = ("world", "force_source", "effort", "servo", "person", "person_model", "grasp_params")
 _SKIP = {"session": _SESSION_SKIP, "effort": (), "person": ("world",), "force_source": ("sensors",),
          "sensors": ("_rng",), "observations": (), "tracker": ()}
+# the classes a snapshot's objects hold (the only ones ``from_bytes`` rebuilds)
+SNAPSHOT_CLASSES = (BioTacParams, PerturbationEvent, ContactEstimate, HoldStats, SampleTruth)
 
 
 @dataclass
@@ -54,11 +64,35 @@ class Snapshot:
     objects: dict[str, dict]  # per part (``_SKIP``'s keys): its attributes, deep-copied
     rng_state: dict  # the env's np_random bit generator state
 
-    def nbytes(self) -> int:
-        """Its pickled size (bytes)."""
-        import pickle
 
-        return len(pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL))
+def to_bytes(saved: Snapshot) -> bytes:
+    """``saved`` as a ``state_codec`` blob (data only)."""
+    tree = {"step": saved.step, "physics_before_last_substep": saved.physics_before_last_substep,
+            "model": saved.model, "objects": saved.objects, "rng_state": saved.rng_state}
+    return state_codec.encode(tree, SNAPSHOT_CLASSES)
+
+
+def from_bytes(blob: bytes) -> Snapshot:
+    """The snapshot of a ``to_bytes`` blob; a blob that is not one raises
+    ``state_codec.StateFormatError`` (a ValueError) saying what is wrong."""
+    tree = state_codec.decode(blob, SNAPSHOT_CLASSES)
+    fields = ("step", "physics_before_last_substep", "model", "objects", "rng_state")
+    if not isinstance(tree, dict) or sorted(tree) != sorted(fields):
+        raise state_codec.StateFormatError(f"a snapshot holds exactly the fields {list(fields)}")
+    if type(tree["step"]) is not int or tree["step"] < 1:
+        raise state_codec.StateFormatError(f"snapshot step must be an integer >= 1, got {tree['step']!r}")
+    physics = tree["physics_before_last_substep"]
+    if not (isinstance(physics, np.ndarray) and physics.dtype == np.float64 and physics.ndim == 1):
+        raise state_codec.StateFormatError("snapshot physics_before_last_substep must be a 1-d float64 array")
+    if not np.isfinite(physics).all():
+        raise state_codec.StateFormatError("snapshot physics_before_last_substep holds a non-finite number")
+    model = tree["model"]
+    if not (isinstance(model, dict) and sorted(model) == sorted(MODEL_FIELDS)
+            and all(isinstance(v, np.ndarray) for v in model.values())):
+        raise state_codec.StateFormatError(f"snapshot model must hold the arrays {list(MODEL_FIELDS)}")
+    if not (isinstance(tree["objects"], dict) and isinstance(tree["rng_state"], dict)):
+        raise state_codec.StateFormatError("snapshot objects and rng_state must be dicts")
+    return Snapshot(tree["step"], physics, model, tree["objects"], tree["rng_state"])
 
 
 def _parts(session, observations, tracker) -> dict[str, object]:

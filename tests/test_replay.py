@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from handover_gym import replay
+from handover_gym import recording_file, replay
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.objects import SHAPES, ObjectSpec
 from handover_gym.scenarios import NON_PULL_EVENTS, PerturbationEvent, Scenario
@@ -137,14 +137,15 @@ def test_a_branch_plays_fewer_steps_than_the_full_play(recorded):
 def test_a_dataset_round_trips_through_its_file(recorded, tmp_path):
     env, episodes = recorded
     dataset = replay.Dataset(replay.physics_kwargs({"patience_s": PATIENCE_S}), replay.DEFAULT_STRIDE, episodes)
-    size = dataset.save(tmp_path / "d.pkl")
-    loaded = replay.Dataset.load(tmp_path / "d.pkl")
+    size = recording_file.save(dataset, tmp_path / "d.h5")
+    loaded = recording_file.load(tmp_path / "d.h5")
     assert size > 0 and loaded.env_kwargs == dataset.env_kwargs
     assert np.array_equal(loaded.episodes[0].observations(), episodes[0].observations())
     assert list(loaded.episodes[1].labels.status) == list(episodes[1].labels.status)
-    (tmp_path / "other.pkl").write_bytes(b"\x80\x05N.")
-    with pytest.raises(ValueError, match="not a"):
-        replay.Dataset.load(tmp_path / "other.pkl")
+    for k in (0, 1):  # a release from a snapshot read back from the file plays as from the recorded one
+        step = max(loaded.episodes[k].snapshots) + 1
+        assert loaded.episodes[k].snapshots == episodes[k].snapshots
+        assert replay.play_release(env, loaded.episodes[k], step) == replay.play_release(env, episodes[k], step)
     with pytest.raises(ValueError, match="window"):
         replay.physics_kwargs({"render_mode": "rgb_array"})
 
@@ -252,8 +253,8 @@ def test_record_refuses_bad_arguments_naming_them():
     from eval.recording import record_command
 
     with pytest.raises(ValueError, match="exactly one of suite or episodes"):
-        record_command("x.pkl", suite="paper", episodes=3)
+        record_command("x.h5", suite="paper", episodes=3)
     with pytest.raises(ValueError, match="episodes must be an integer >= 1"):
-        record_command("x.pkl", episodes=0)
+        record_command("x.h5", episodes=0)
     with pytest.raises(ValueError, match="stride must be an integer >= 1"):
-        record_command("x.pkl", suite="paper", stride=0)
+        record_command("x.h5", suite="paper", stride=0)

@@ -8,7 +8,7 @@ import pytest
 import torch
 import yaml
 
-from handover_gym import replay
+from handover_gym import recording_file, replay
 from test_replay import short_scenario
 from train import ENV_ID
 
@@ -25,7 +25,7 @@ def validation(tmp_path_factory):
     """The first two validation episodes, recorded with labels (``handover record --suite validation --first 2``)."""
     from eval.recording import record_command
 
-    path = tmp_path_factory.mktemp("validation") / "validation.pkl"
+    path = tmp_path_factory.mktemp("validation") / "validation.h5"
     record_command(path, suite="validation", first=2)
     return path
 
@@ -104,7 +104,8 @@ def test_the_privileged_columns_are_the_recorded_ground_truth_and_the_observatio
 @pytest.mark.parametrize("name", ["ppo", "dqn", "recurrent-ppo"])
 def test_scores_in_one_batch_equal_the_policys_one_observation_at_a_time(dataset, name):
     """``score_traces`` (frame stacks built for every step at once; the LSTM stepped over all
-    episodes in lockstep) against ``AgentPolicy.release_score``, the shipped agents."""
+    episodes in lockstep) against ``AgentPolicy.release_score``, the shipped agents, bit for bit
+    (``train.batch_invariant``: a row's bits do not depend on the others, RecurrentPPO's LSTM too)."""
     from train.agents import AgentPolicy, load_model, shipped_path
     from train.classifier import score_trace
     from train.replay_selection import score_traces
@@ -114,7 +115,7 @@ def test_scores_in_one_batch_equal_the_policys_one_observation_at_a_time(dataset
     batched = score_traces(model, name, dataset.episodes)
     for episode, trace in zip(dataset.episodes, batched):
         one_by_one = score_trace(episode, policy.reset, policy.release_score)
-        np.testing.assert_allclose(trace, one_by_one, rtol=1e-5, atol=1e-6)
+        assert np.array_equal(trace, one_by_one)
 
 
 def test_the_decided_score_from_labels_equals_the_one_from_played_branches(dataset):
@@ -139,9 +140,9 @@ def test_selection_reads_only_a_recording_of_the_validation_suite(dataset, valid
     from train.episodes import load_validation
 
     assert [e.seed for e in load_validation(validation, 2)] == [0, 1]
-    dataset.save(tmp_path / "other.pkl")
+    recording_file.save(dataset, tmp_path / "other.h5")
     with pytest.raises(ValueError, match="selection may read only the validation suite"):
-        load_validation(tmp_path / "other.pkl", 2)
+        load_validation(tmp_path / "other.h5", 2)
     with pytest.raises(ValueError, match="selection needs the first 3"):
         load_validation(validation, 3)
     with pytest.raises(ValueError, match="recorded with .* the config's physics are .*patience_s"):
@@ -173,8 +174,8 @@ def test_a_run_on_recordings_keeps_the_checkpoint_of_best_decided_score_with_its
     from train.agents import make_agent, read_decision
     from train.train import train
 
-    dataset.save(tmp_path / "train.pkl")
-    config = _replay_config(algo, tmp_path, str(tmp_path / "train.pkl"), validation)
+    recording_file.save(dataset, tmp_path / "train.h5")
+    config = _replay_config(algo, tmp_path, str(tmp_path / "train.h5"), validation)
     info = train(algo, 0, 1200, tmp_path / "run", config)
     log = [json.loads(line) for line in (tmp_path / "run" / "evaluations.jsonl").read_text().splitlines()]
     assert len(log) >= 3 and all("argmax_success_rate" in e and "threshold" in e for e in log)
@@ -187,6 +188,23 @@ def test_a_run_on_recordings_keeps_the_checkpoint_of_best_decided_score_with_its
     assert agent.threshold == best["threshold"]
 
 
+def test_a_resume_on_other_recordings_is_refused(dataset, validation, tmp_path):
+    """The run's first session records the sha256 of its recordings (``datasets.json``, and
+    ``train.json``); a resume after the training file was replaced is refused, one that reads the
+    same bytes goes on."""
+    from train.train import DATASETS_FILE, train
+
+    recording_file.save(dataset, tmp_path / "train.h5")
+    config = _replay_config("ppo", tmp_path, str(tmp_path / "train.h5"), validation)
+    info = train("ppo", 0, 400, tmp_path / "run", config)
+    stored = json.loads((tmp_path / "run" / DATASETS_FILE).read_text())
+    assert info["training_set"]["sha256"] == stored and set(stored) == {"training[0]", "validation"}
+    assert train("ppo", 0, 500, tmp_path / "run", config)["steps"] >= 500  # the same recordings: resumed
+    recording_file.save(replay.Dataset(dataset.env_kwargs, dataset.stride, dataset.episodes[:4]), tmp_path / "train.h5")
+    with pytest.raises(ValueError, match=r"resumed on other recordings than it was trained on \(training\[0\]"):
+        train("ppo", 0, 900, tmp_path / "run", config)
+
+
 @pytest.mark.parametrize("normalize", [True, False])
 def test_the_asymmetric_critic_standardises_only_when_normalize_is_on(dataset, validation, tmp_path, normalize):
     """The asymmetric critic's extractor also standardises the actor's columns; with ``normalize``
@@ -194,8 +212,8 @@ def test_the_asymmetric_critic_standardises_only_when_normalize_is_on(dataset, v
     from train.config import load_config
     from train.train import build_model, make_replay_vec_env, replay_training_set
 
-    dataset.save(tmp_path / "train.pkl")
-    hyperparams, settings = load_config("ppo", _replay_config("ppo", tmp_path, str(tmp_path / "train.pkl"), validation,
+    recording_file.save(dataset, tmp_path / "train.h5")
+    hyperparams, settings = load_config("ppo", _replay_config("ppo", tmp_path, str(tmp_path / "train.h5"), validation,
                                                               normalize=normalize))
     training_set = replay_training_set(settings, hyperparams.get("env_kwargs") or {})
     env = make_replay_vec_env(hyperparams, settings, 0, training_set)
@@ -214,14 +232,14 @@ def test_replay_settings_are_checked_before_anything_runs(tmp_path, validation):
            ({"replay_dataset": []}, "replay_dataset must be null, a recording's path or a non-empty list")]
     for settings, message in bad:
         with pytest.raises(ValueError, match=message):
-            load_config("ppo", _replay_config("ppo", tmp_path, "t.pkl", validation, **settings))
-    data = yaml.safe_load(_replay_config("ppo", tmp_path, "t.pkl", validation).read_text())
+            load_config("ppo", _replay_config("ppo", tmp_path, "t.h5", validation, **settings))
+    data = yaml.safe_load(_replay_config("ppo", tmp_path, "t.h5", validation).read_text())
     data[ENV_ID]["env_wrapper"] = "train.wrappers.CollapseAfterRelease"
     (tmp_path / "wrapped.yml").write_text(yaml.safe_dump(data))
     with pytest.raises(ValueError, match="env_wrapper must be absent"):
         load_config("ppo", tmp_path / "wrapped.yml")
-    _, settings = load_config("ppo", _replay_config("ppo", tmp_path, str(tmp_path / "none.pkl"), validation))
-    with pytest.raises(ValueError, match="no recording at .*none.pkl"):
+    _, settings = load_config("ppo", _replay_config("ppo", tmp_path, str(tmp_path / "none.h5"), validation))
+    with pytest.raises(ValueError, match="no recording at .*none.h5"):
         replay_training_set(settings, {"observation": "features"})
 
 
@@ -237,8 +255,8 @@ def test_the_classifier_learns_from_the_same_recordings_with_the_exact_labels(da
         assert np.array_equal(inputs[k], stack.push(first.observations()[k]))
     assert np.array_equal(labels, np.concatenate([e.labels.handover for e in dataset.episodes]))
     assert 0 < labels.mean() < 1
-    dataset.save(tmp_path / "train.pkl")
-    result = train_classifier(tmp_path / "clf", episodes=5, validation_episodes=2, dataset=[tmp_path / "train.pkl"],
+    recording_file.save(dataset, tmp_path / "train.h5")
+    result = train_classifier(tmp_path / "clf", episodes=5, validation_episodes=2, dataset=[tmp_path / "train.h5"],
                               validation_dataset=validation)
     assert result["selection"] == "labels" and result["samples"] == len(labels)
     loaded = ClassifierPolicy.load(tmp_path / "clf" / "classifier.pt")
@@ -275,7 +293,7 @@ def test_a_training_set_may_not_use_the_seeds_that_draw_a_suites_scenario():
         assert info["scenario"] == load_suite(name)[0].to_dict()
     for seed, episodes in ((0, 2000), (2002, 1), (1000, 2)):
         with pytest.raises(ValueError, match="first scenarios of the suites"):
-            record_command("x.pkl", episodes=episodes, seed=seed)
+            record_command("x.h5", episodes=episodes, seed=seed)
 
 
 def test_the_driver_trains_the_replay_configs_and_ablates_their_items(tmp_path):

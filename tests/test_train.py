@@ -113,7 +113,9 @@ def test_saved_agent_loads_without_env_and_acts_as_model_predict(trained, algo, 
     model = load_model(algo, trained[f"{algo}-symmetric" if algo == "ppo" else algo] / "final.zip")
     observations = episode_observations(60)
     stacked = _sb3_stacked(observations, 4)
-    # move the decision boundary to the middle of these states so that both actions occur
+    # move the decision boundary between the two middle states' gaps, so that both actions occur and
+    # no state sits on it: the agent scores in float64 (train.batch_invariant), SB3 in float32, so a
+    # state within rounding of the boundary (the median itself, before) could go either way
     with torch.no_grad():
         x = torch.as_tensor(np.stack(stacked))
         if algo == "ppo":
@@ -122,7 +124,10 @@ def test_saved_agent_loads_without_env_and_acts_as_model_predict(trained, algo, 
         else:
             head = model.policy.q_net.q_net[-1]
             scores = model.policy.q_net(x)
-        head.bias[1] -= float(torch.median(scores[:, 1] - scores[:, 0]))
+        gaps = np.sort((scores[:, 1] - scores[:, 0]).numpy().astype(np.float64))
+        middle = len(gaps) // 2
+        assert gaps[middle] - gaps[middle - 1] > 1e-4  # a margin far above float32 rounding
+        head.bias[1] -= float((gaps[middle - 1] + gaps[middle]) / 2)
     model.save(tmp_path / "agent.zip")
     expected = [int(model.predict(s, deterministic=True)[0]) for s in stacked]
     assert 0 < sum(expected) < len(expected)
@@ -149,7 +154,7 @@ def test_recurrent_state_is_reset_per_episode(trained):
         np.testing.assert_array_equal(mine, theirs)
     # the check is sensitive: carrying the first episode's state over would give another state
     stale = AgentPolicy(policy.model, "stale")
-    stale.state, stale.episode_start = carried, np.zeros(1, bool)
+    stale.state = carried
     for o in second[:5]:
         stale.act(o)
     assert not np.allclose(stale.state[0], fresh.state[0])

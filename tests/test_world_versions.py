@@ -27,14 +27,20 @@ V1_PAPER_SCENARIO = {
 PINS = Path(__file__).parent / "data" / "v1_pins.npz"
 PIN_STRIDE = 10  # every 10th observation (0.1 s apart) is pinned
 # How far v1's pinned observations may move from one machine to another (in observation units: forces
-# / 5 N, so 1e-5 is 50 µN).  Measured on this code (issue 25): nudging every qpos or qvel entry by one
-# ulp at every step, a harsher stand-in for another CPU's last bits, moved an observation by at most
-# 2.3e-10 over whole episodes (statuses and event times unchanged); other OpenBLAS kernels
+# / 5 N, so 1e-5 is 50 µN).  Measured on this code (issue 25): other OpenBLAS kernels
 # (OPENBLAS_CORETYPE Prescott, Sandybridge), numpy without AVX2/FMA (NPY_DISABLE_CPU_FEATURES) and
-# numba for a generic CPU moved them by at most 6e-18.  A v1 constant changed by 1 % moves them by
-# 6e-3 or more (the grasp's closing force: 6.3e-3 within 10 steps; the person's stiffness or
-# damping: 7.7e-3 in the sampled episode, and the handover ends two steps later): the tolerance sits
-# 4e4 times above the first and 600 times below the second.
+# numba for a generic CPU moved them by at most 6e-18.  Re-measured with ``tests/nudge.py`` (issue 31:
+# every qpos and qvel entry moved by one ulp at the reset and before every sample, 5 patterns, the
+# episodes from the shipped grasps): the observations (float32) did not move at all, the physical
+# figures by at most 5.1e-13 relative (``PHYSICS_RTOL`` 1e-6: 2e6 times that), statuses, steps and
+# event times unchanged (``test_v1_pins_carry_the_nudge``).  A v1 constant changed by 1 % moves them by
+# 5.6e-3 or more (re-measured, issue 31: the grasp's closing force 5.6e-3 in ``seed11_paper_release``,
+# which also ends two steps later, 0.11 in ``seed3_paper_hold``; the person's stiffness 0.14 and
+# damping 0.11 in ``seed3_paper_hold``; the stiffness also moves ``seed11``'s end by two steps): the
+# tolerance sits 560 times below that.  Not carried: on MuJoCo 4.2.0, whose compiled models give
+# other grasp keys than the file's (``tests/test_shipped_grasps.py``), ``seed7_sampled_hold`` leaves
+# the pins by 0.12 from t = 1.8 s (its unintended grasp) with or without the nudge and with the
+# shipped grasp (f2c8bfc's own code gives 0.11 there too): a change the nudge does not make.
 OBSERVATION_ATOL = 1e-5
 PHYSICS_RTOL = 1e-6  # the outcome's physical figures (peak force, load share): same margins
 # The pinned episodes: (seed, scenario, release time or None) and how they ended, played by v1 at
@@ -86,6 +92,45 @@ def test_v1_plays_as_it_did_before_v2_on_any_machine(name):
         assert outcome[key] == (None if pinned[key] is None else pytest.approx(pinned[key], rel=PHYSICS_RTOL))
     with np.load(PINS) as pins:
         np.testing.assert_allclose(observations[::PIN_STRIDE], pins[name], rtol=0, atol=OBSERVATION_ATOL)
+
+
+@pytest.mark.parametrize("name", list(V1_PINNED))
+def test_v1_pins_carry_the_nudge(name):
+    """The pins' tolerances hold with margin under ``tests/nudge.py``'s stand-in for another CPU's
+    last bits (every qpos and qvel entry moved by one ulp at the reset and before every sample, two
+    patterns), against the same episode unnudged on this build, both from the file's grasps
+    (``tests/grasp_file.py``: whether or not this build's keys are the file's).  Measured (5
+    patterns): observations unmoved (0.0), physical figures 5.1e-13 relative at most (margin 2e6
+    under ``PHYSICS_RTOL``; compared with ``abs=0``, not ``approx``'s default 1e-12), statuses,
+    steps and event times exact; so a tightening of ``PHYSICS_RTOL`` to 1e-14 fails here.  (The
+    observations are float32: the nudge cannot bound ``OBSERVATION_ATOL`` from below; the 1 %
+    figures above bound it from above.)"""
+    from grasp_file import use_file_grasps
+    from nudge import nudged
+
+    case, _ = V1_PINNED[name]
+
+    def episode(nudge_seed=None):
+        env = gym.make("handover_gym/ShadowHandover-v1").unwrapped
+        use_file_grasps(env)
+        if nudge_seed is None:
+            return play(env, *case)
+        with nudged(nudge_seed, every_step=True) as counts:
+            played = play(env, *case)
+        assert counts["set_state"] == 1 and counts["step"] == len(played[1])
+        return played
+
+    observations, rewards, info = episode()
+    plain = {**info["outcome"], "steps": len(rewards), "reward": rewards[-1]}
+    for nudge_seed in (0, 1):
+        nudged_observations, nudged_rewards, nudged_info = episode(nudge_seed)
+        outcome = {**nudged_info["outcome"], "steps": len(nudged_rewards), "reward": nudged_rewards[-1]}
+        exact = {k: v for k, v in plain.items() if k not in _PHYSICAL}
+        assert {k: v for k, v in outcome.items() if k not in _PHYSICAL} == exact
+        for key in _PHYSICAL:
+            assert outcome[key] == (None if plain[key] is None else pytest.approx(plain[key], rel=PHYSICS_RTOL, abs=0))
+        np.testing.assert_allclose(nudged_observations[::PIN_STRIDE], observations[::PIN_STRIDE], rtol=0,
+                                   atol=OBSERVATION_ATOL)
 
 
 def digest(observations, rewards, info) -> str:

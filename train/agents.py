@@ -3,10 +3,13 @@
 ``AgentPolicy`` wraps a Stable-Baselines3 model loaded from its zip without any env: at
 ``reset`` it clears the recurrent state (RecurrentPPO's LSTM) and the frame stack; ``act`` feeds
 the observation alone (stacked as ``VecFrameStack`` stacks it during training, when the model was
-trained on stacked frames) to ``model.predict(..., deterministic=True)``.  For PPO and DQN it
-computes what ``predict`` computes -- the argmax of the action logits (PPO's mode of its
-categorical) or of the Q-values -- with the policy's own modules, without ``predict``'s per-call
-mode switch, tensor conversion and distribution object (half of its time per call, measured).
+trained on stacked frames) to the model.  RecurrentPPO acts by ``model.predict(...,
+deterministic=True)``.  PPO, DQN and QR-DQN compute what ``predict`` computes -- the argmax of the
+action logits (PPO's mode of its categorical) or of the Q-values -- with their actor's weights
+evaluated by ``train.batch_invariant``, whose result for an observation does not depend on the
+batch it is in: ``actions_over`` scores a whole recorded episode in one pass with ``act``'s
+decisions bit for bit (the harness's replay, ``eval.harness.release_step``; selection on recordings,
+``train.replay_selection``).
 
 Names: ``ppo``, ``dqn``, ``recurrent-ppo`` and ``classifier`` load the shipped files in
 ``train/agents/`` (package data); ``ppo:PATH``, ``dqn:PATH``, ``recurrent-ppo:PATH`` and
@@ -30,6 +33,8 @@ import torch
 
 from handover_gym.observations import FEATURES_DIM
 from handover_gym.run_files import file_sha256
+from train.batch_invariant import Network, group_means, lstm_of, network_of
+from train.classifier import stacked_frames
 
 AGENTS = ("ppo", "dqn", "qr-dqn", "recurrent-ppo", "classifier")
 SB3_ALGOS = ("ppo", "dqn", "qr-dqn", "recurrent-ppo")
@@ -69,7 +74,14 @@ class AgentPolicy:
 
     ``threshold`` None plays the argmax (SB3's deterministic action); a number plays the decision
     rule ``train.decision`` chose on validation: release when ``release_score`` -- pi(release) for
-    PPO and RecurrentPPO, Q(release) - Q(hold) for DQN -- exceeds it."""
+    PPO and RecurrentPPO, Q(release) - Q(hold) for DQN and QR-DQN -- exceeds it.
+
+    PPO, DQN and QR-DQN act on the (stacked) observation alone: their actor is evaluated by
+    ``train.batch_invariant`` (its weights as they are when the policy is made), one observation at
+    a time in ``act`` and a whole episode's observations at once in ``actions_over`` and
+    ``release_scores``, with the same bits (``batchable`` True).  RecurrentPPO's actor
+    (``RecurrentActor``, the same arithmetic with its LSTM) is stepped one observation at a time
+    (``batchable`` False: its score depends on its state)."""
 
     def __init__(self, model, name: str, threshold: float | None = None):
         self.model, self.name, self.threshold = model, name, threshold
@@ -83,12 +95,13 @@ class AgentPolicy:
         self.input_shape = (width,) if self.asymmetric else model.observation_space.shape
         self.recurrent = hasattr(policy, "lstm_actor")
         self.value_based = hasattr(policy, "q_net") or hasattr(policy, "quantile_net")
+        self.batchable = not self.recurrent
+        self.actor = RecurrentActor(policy) if self.recurrent else actor_network(policy, self.asymmetric)
         policy.set_training_mode(False)
         self.reset()
 
     def reset(self) -> None:
-        self.state = None
-        self.episode_start = np.ones((1,), dtype=bool)
+        self.state = None  # RecurrentPPO's (hidden, cell), (1, hidden) each; None: zeros, an episode's start
         self.stack = np.zeros(self.input_shape, dtype=np.float32)
 
     def _input(self, observation: np.ndarray) -> np.ndarray:
@@ -102,48 +115,108 @@ class AgentPolicy:
         return observation
 
     def act(self, observation: np.ndarray) -> int:
-        if self.threshold is not None:
-            return int(self.release_score(observation) > self.threshold)
-        observation = self._input(observation)
-        if self.recurrent:
-            action, self.state = self.model.predict(observation, state=self.state,
-                                                    episode_start=self.episode_start, deterministic=True)
-            self.episode_start = np.zeros((1,), dtype=bool)
-            return int(action)
-        return int(self.action_values(torch.from_numpy(observation[None])).argmax())
+        return int(self._actions(self._action_values(observation))[0])
 
     def release_score(self, observation: np.ndarray) -> float:
-        """pi(release | observation) (PPO, RecurrentPPO) or Q(release) - Q(hold) (DQN); advances the
-        frame stack and the recurrent state as ``act`` does."""
-        x = torch.from_numpy(self._input(observation)[None])
-        policy = self.model.policy
-        if self.recurrent:
-            zeros = torch.zeros(policy.lstm_hidden_state_shape)
-            state = (zeros, zeros) if self.state is None else tuple(torch.as_tensor(s) for s in self.state)
-            with torch.no_grad():
-                distribution, state = policy.get_distribution(x, state, torch.as_tensor(self.episode_start,
-                                                                                        dtype=torch.float32))
-            self.state = tuple(s.numpy() for s in state)  # as predict keeps it
-            self.episode_start = np.zeros((1,), dtype=bool)
-            return float(distribution.distribution.probs[0, 1])
-        scores = self.action_values(x)[0]
-        if self.value_based:
-            return float(scores[1] - scores[0])
-        return float(torch.softmax(scores, 0)[1])
+        """pi(release | observation) (PPO, RecurrentPPO) or Q(release) - Q(hold) (DQN, QR-DQN);
+        advances the frame stack and the recurrent state as ``act`` does."""
+        return float(self.release_scores_of(self._action_values(observation))[0])
 
-    def action_values(self, observation: torch.Tensor) -> torch.Tensor:
-        """PPO's action logits, DQN's Q-values or QR-DQN's mean quantiles (its Q-values) of a batch
-        of observations."""
-        policy = self.model.policy
-        with torch.no_grad():
-            if hasattr(policy, "q_net"):
-                return policy.q_net(observation)
-            if hasattr(policy, "quantile_net"):
-                return policy.quantile_net(observation).mean(dim=1)
-            if self.asymmetric:
-                return policy.action_logits(observation)
-            features = policy.extract_features(observation, policy.pi_features_extractor)
-            return policy.action_net(policy.mlp_extractor.forward_actor(features))
+    def _action_values(self, observation: np.ndarray) -> np.ndarray:
+        """The (1, 2) action values of one observation (advancing the frame stack, and the LSTM's state)."""
+        x = self._input(observation)[None]
+        if not self.recurrent:
+            return self.actor(x)
+        logits, hidden, cell = self.actor.step(x, *(self.state or self.actor.initial_state(1)))
+        self.state = (hidden, cell)
+        return logits
+
+    def release_scores(self, observations: np.ndarray) -> np.ndarray:
+        """``release_score`` of every observation of an episode's sequence (rows, from its first
+        observation on, frames stacked with zeros before it as after ``reset``), in one batched pass:
+        the bits ``release_score`` gives one at a time.  Not for RecurrentPPO (ValueError)."""
+        return self.release_scores_of(self.actor(self._sequence_inputs(observations)))
+
+    def actions_over(self, observations: np.ndarray) -> np.ndarray:
+        """``act``'s action (0 hold, 1 release) at every observation of an episode's sequence (as
+        ``release_scores``), in one batched pass.  Not for RecurrentPPO (ValueError)."""
+        return self._actions(self.actor(self._sequence_inputs(observations)))
+
+    def _sequence_inputs(self, observations: np.ndarray) -> np.ndarray:
+        if self.recurrent:
+            raise ValueError(f"{self.name}: a recurrent policy's scores depend on its state: score it step by step")
+        observations = np.asarray(observations, dtype=np.float32)
+        return stacked_frames(observations, self.frames) if self.frames > 1 else observations
+
+    def release_scores_of(self, values: np.ndarray) -> np.ndarray:
+        """The release scores of rows of action values (Q-values; PPO's logits: pi(release) = 1 / (1 + e^(l_hold - l_release)))."""
+        if self.value_based:
+            return values[:, 1] - values[:, 0]
+        return 1.0 / (1.0 + np.exp(values[:, 0] - values[:, 1]))
+
+    def _actions(self, values: np.ndarray) -> np.ndarray:
+        """The actions of rows of action values: the decision rule (score > threshold), else the
+        argmax (release only when its value is the higher: a tie holds, as argmax takes the first)."""
+        if self.threshold is not None:
+            return (self.release_scores_of(values) > self.threshold).astype(np.int64)
+        return (values[:, 1] > values[:, 0]).astype(np.int64)
+
+
+class RecurrentActor:
+    """RecurrentPPO's actor in ``train.batch_invariant``'s arithmetic: the features extractor
+    (``Standardize`` or flatten), the actor's LSTM (``Lstm``), the policy net and the action net,
+    one step of any number of rows (episodes in lockstep) at a time: a row's logits are the same bits
+    alone or among others.  (SB3's own torch modules, in float32, give pi(release) within about
+    1e-7 of these.)"""
+
+    def __init__(self, policy):
+        from train.normalize import Standardize
+
+        extractor = policy.pi_features_extractor
+        self.features = (network_of(standardize=(extractor.mean.numpy(), extractor.std.numpy()))
+                         if isinstance(extractor, Standardize) else network_of(extractor))
+        self.lstm = lstm_of(policy.lstm_actor)
+        self.head = network_of(policy.mlp_extractor.policy_net, policy.action_net)
+
+    def initial_state(self, rows: int) -> tuple[np.ndarray, np.ndarray]:
+        """The (hidden, cell) states of ``rows`` episodes at their start (zeros, as SB3 resets them)."""
+        return np.zeros((rows, self.lstm.hidden)), np.zeros((rows, self.lstm.hidden))
+
+    def step(self, x: np.ndarray, hidden: np.ndarray, cell: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(logits (rows, 2), hidden, cell) after observations ``x`` (rows, inputs)."""
+        hidden, cell = self.lstm.step(self.features(x), hidden, cell)
+        return self.head(hidden), hidden, cell
+
+
+def actor_network(policy, asymmetric: bool) -> Network | QuantileMeans:
+    """The batch-invariant ``Network`` of a non-recurrent SB3 policy's action values: DQN's Q-values,
+    QR-DQN's quantiles (``QuantileMeans`` takes their means), PPO's logits (through an asymmetric
+    critic's standardisation of the observation alone, ``train.critic``); the features extractor
+    a ``train.normalize.Standardize`` or SB3's ``FlattenExtractor`` (any other: ValueError)."""
+    from train.normalize import Standardize
+
+    if hasattr(policy, "q_net"):
+        extractor, body = policy.q_net.features_extractor, [policy.q_net.q_net]
+    elif hasattr(policy, "quantile_net"):
+        extractor, body = policy.quantile_net.features_extractor, [policy.quantile_net.quantile_net]
+    else:
+        extractor = policy.features_extractor.standardize if asymmetric else policy.pi_features_extractor
+        body = [policy.mlp_extractor.policy_net, policy.action_net]
+    if isinstance(extractor, Standardize):
+        network = network_of(*body, standardize=(extractor.mean.numpy(), extractor.std.numpy()))
+    else:
+        network = network_of(extractor, *body)
+    return QuantileMeans(network, policy.quantile_net.n_quantiles) if hasattr(policy, "quantile_net") else network
+
+
+class QuantileMeans:
+    """QR-DQN's Q-values: the mean over its quantiles of each action's outputs (``group_means``)."""
+
+    def __init__(self, quantiles: Network, n_quantiles: int):
+        self.quantiles, self.n_quantiles = quantiles, n_quantiles
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return group_means(self.quantiles(x), self.n_quantiles)
 
 
 def decision_path(agent: Path | str) -> Path:

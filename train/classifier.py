@@ -41,8 +41,9 @@ import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.observations import FEATURES_DIM
-from handover_gym import replay
+from handover_gym import recording_file, replay
 from handover_gym.replay import RecordedEpisode
+from train.batch_invariant import network_of
 from train.episodes import labelled_status, load_validation, recorded_validation, summarize
 
 FRAMES = 4  # as the PPO and DQN configs' frame_stack: the same information
@@ -144,13 +145,20 @@ def fit(inputs: np.ndarray, labels: np.ndarray, seed: int = 0):
 
 class ClassifierPolicy:
     """Release when the classifier's probability of "release is right" has exceeded ``threshold``
-    at ``confirm`` consecutive samples."""
+    at ``confirm`` consecutive samples.
+
+    The network (its weights as they are when the policy is made) is evaluated by
+    ``train.batch_invariant``: ``probability`` and ``act`` one observation at a time,
+    ``probabilities`` and ``actions_over`` a whole episode's observations at once, with the same
+    bits (``batchable``)."""
 
     name = "classifier"
+    batchable = True
 
     def __init__(self, net, mean: np.ndarray, std: np.ndarray, frames: int, threshold: float, confirm: int = 1):
         self.net, self.mean, self.std, self.frames, self.threshold = net, mean, std, frames, threshold
         self.confirm = confirm
+        self.network = network_of(net, standardize=(mean, std))
         self.reset()
 
     def reset(self) -> None:
@@ -158,15 +166,29 @@ class ClassifierPolicy:
         self.samples_above = 0  # consecutive samples above the threshold, up to this one
 
     def probability(self, observation: np.ndarray) -> float:
-        import torch
-
-        x = (self.stack.push(np.asarray(observation, dtype=np.float32)) - self.mean) / self.std
-        with torch.no_grad():
-            return float(torch.sigmoid(self.net(torch.as_tensor(x[None], dtype=torch.float32)))[0, 0])
+        """The probability that releasing on this observation is right (the frame stack advanced)."""
+        return float(self._probabilities(self.stack.push(np.asarray(observation, dtype=np.float32))[None])[0])
 
     def act(self, observation: np.ndarray) -> int:
         self.samples_above = self.samples_above + 1 if self.probability(observation) > self.threshold else 0
         return int(self.samples_above >= self.confirm)
+
+    def probabilities(self, observations: np.ndarray) -> np.ndarray:
+        """``probability`` of every observation of an episode's sequence (rows, from its first
+        observation on, as after ``reset``), in one batched pass, with the same bits."""
+        return self._probabilities(stacked_frames(np.asarray(observations, dtype=np.float32), self.frames))
+
+    def actions_over(self, observations: np.ndarray) -> np.ndarray:
+        """``act``'s action (0 hold, 1 release) at every observation of an episode's sequence (as
+        ``probabilities``): 1 where the last ``confirm`` probabilities up to it all exceed ``threshold``."""
+        above = self.probabilities(observations) > self.threshold
+        steps = np.arange(len(above))
+        last_below = np.maximum.accumulate(np.where(above, -1, steps))  # -1 before the first sample not above
+        return (steps - last_below >= self.confirm).astype(np.int64)
+
+    def _probabilities(self, stacked: np.ndarray) -> np.ndarray:
+        """The sigmoid of the network's output on rows of stacked observations."""
+        return 1.0 / (1.0 + np.exp(-self.network(stacked)[:, 0]))
 
     def save(self, path: Path, extra: dict) -> None:
         import torch
@@ -340,7 +362,7 @@ def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: 
     if dataset is None:
         inputs, labels = collect(episodes)
     else:
-        recorded = [e for file in dataset for e in replay.Dataset.load(file).episodes]
+        recorded = [e for file in dataset for e in recording_file.load(file).episodes]
         if episodes > len(recorded):
             raise ValueError(f"episodes: {episodes} asked, the recordings hold {len(recorded)}")
         inputs, labels = recorded_data(recorded[:episodes])

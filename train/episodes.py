@@ -31,7 +31,7 @@ from typing import Callable
 
 import numpy as np
 
-from handover_gym import replay
+from handover_gym import recording_file, replay
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.observations import DEFAULT_WINDOW
 from handover_gym.scenarios import Scenario
@@ -112,7 +112,7 @@ def load_validation(path: Path | str, episodes: int, env_kwargs: dict | None = N
     if not Path(path).is_file():
         raise ValueError(f"handover_train.validation_dataset: no recording at {path} (make it with handover record "
                          f"--suite validation --out {path})")
-    dataset = replay.Dataset.load(path)
+    dataset = recording_file.load(path)
     physics = replay.physics_kwargs(env_kwargs or {})
     if dataset.env_kwargs != physics:
         raise ValueError(f"{path}: recorded with {dataset.env_kwargs}, the config's physics are {physics}")

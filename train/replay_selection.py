@@ -5,10 +5,12 @@ threshold chosen on validation), so the checkpoint to keep is the one whose *dec
 success is best, not its argmax's.  At every selection point of a training run on recordings
 (``train.train`` with ``replay_dataset``), ``DecidedSelection.evaluate``:
 
-1. scores every recorded validation episode's never-release observations with the model, all
-   episodes in one batch (``score_traces``: the frame stack built as ``VecFrameStack`` builds it,
-   zeros before the first observation; RecurrentPPO's LSTM stepped over the episodes in lockstep),
-   the same scores ``AgentPolicy.release_score`` gives one observation at a time (tested);
+1. scores every recorded validation episode's never-release observations with the model
+   (``score_traces``: each episode's sequence in one batched pass, ``AgentPolicy.release_scores``,
+   the frame stack built as ``VecFrameStack`` builds it, zeros before the first observation --
+   the bits ``AgentPolicy.release_score`` gives one observation at a time, hence the decisions
+   ``act`` takes when the agent plays: ``train.batch_invariant``; RecurrentPPO's LSTM stepped over
+   the episodes in lockstep, its scores within float rounding of the one-at-a-time ones);
 2. takes ``train.decision.candidates``' thresholds, and for each the first step whose score
    exceeds it in each episode;
 3. reads that release's status from the episode's exact label (``replay.label``: what a release
@@ -26,22 +28,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from handover_gym import replay
 from train.agents import AgentPolicy
-from train.classifier import stacked_frames
 from train.decision import ARGMAX, best_threshold, candidates
 from train.episodes import labelled_status, load_validation, summarize
-
-BATCH_ROWS = 65_536  # observations per forward pass (about 32 MB of stacked features)
-
-
-def _scores_of(policy: AgentPolicy, logits: torch.Tensor) -> np.ndarray:
-    if policy.value_based:
-        return (logits[:, 1] - logits[:, 0]).numpy()
-    return torch.softmax(logits, 1)[:, 1].numpy()
-
 
 def score_traces(model, algo: str, episodes: list[replay.RecordedEpisode], observation: str = "features",
                  window: int = 5) -> list[np.ndarray]:
@@ -49,24 +40,16 @@ def score_traces(model, algo: str, episodes: list[replay.RecordedEpisode], obser
     policy = AgentPolicy(model, algo)
     sequences = [e.observations(observation, window)[:e.steps] for e in episodes]
     if not policy.recurrent:
-        stacked = np.concatenate([stacked_frames(s, policy.frames) for s in sequences]) if policy.frames > 1 \
-            else np.concatenate(sequences)
-        scores = np.concatenate([_scores_of(policy, policy.action_values(torch.from_numpy(stacked[a:a + BATCH_ROWS])))
-                                 for a in range(0, len(stacked), BATCH_ROWS)])
-        return np.split(scores, np.cumsum([len(s) for s in sequences])[:-1])
-    torch_policy = model.policy
+        return [policy.release_scores(s) for s in sequences]
     longest, n = max(len(s) for s in sequences), len(sequences)
     padded = np.zeros((longest, n, sequences[0].shape[1]), np.float32)
     for i, s in enumerate(sequences):
         padded[:len(s), i] = s
-    n_layers, _, hidden = torch_policy.lstm_hidden_state_shape
-    state = (torch.zeros(n_layers, n, hidden), torch.zeros(n_layers, n, hidden))
+    hidden, cell = policy.actor.initial_state(n)
     out = np.empty((longest, n))
-    with torch.no_grad():
-        for k in range(longest):
-            starts = torch.full((n,), 1.0 if k == 0 else 0.0)
-            distribution, state = torch_policy.get_distribution(torch.from_numpy(padded[k]), state, starts)
-            out[k] = distribution.distribution.probs[:, 1].numpy()
+    for k in range(longest):  # every episode's LSTM in lockstep: a row's bits do not depend on the others
+        logits, hidden, cell = policy.actor.step(padded[k], hidden, cell)
+        out[k] = policy.release_scores_of(logits)
     return [out[:len(s), i] for i, s in enumerate(sequences)]
 
 

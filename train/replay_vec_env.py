@@ -37,6 +37,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from handover_gym.env import RewardSpec
+from handover_gym import recording_file
 from handover_gym.replay import Dataset
 from handover_gym.replay_env import ReplayVectorEnv
 
@@ -58,7 +59,7 @@ class ReplaySB3VecEnv(VecEnv):
                  seed: int | None = None, shaping: str = "none", privileged: bool = False):
         if shaping not in SHAPINGS:
             raise ValueError(f"shaping must be one of {SHAPINGS}, got {shaping!r}")
-        data = Dataset.load(dataset) if isinstance(dataset, (str, Path)) else dataset
+        data = recording_file.load(dataset) if isinstance(dataset, (str, Path)) else dataset
         self.replay = ReplayVectorEnv(data, num_envs, observation, window, seed)
         self.shaping, self.privileged = shaping, bool(privileged)
         self._spec = _reward_spec(data)

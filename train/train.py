@@ -134,6 +134,7 @@ from train.runlog import append_entry, read_log
 from train.selection import ValidationPool, evaluate_on_validation
 
 LOG_FILE, BEST_FILE, FINAL_FILE, INFO_FILE, LOGS = ("evaluations.jsonl", "best.zip", "final.zip", "train.json", "sb3-logs")
+DATASETS_FILE = "datasets.json"  # a run on recordings: the sha256 of every recording it reads, from its first session
 
 
 def env_wrappers(hyperparams: dict, settings: dict) -> list[str]:
@@ -167,7 +168,7 @@ def replay_training_set(settings: dict, env_kwargs: dict):
     """The training set of a run on recordings (``handover_train.replay_dataset``: one file or a
     list, their episodes in order, the first ``replay_episodes`` of them); a missing file, or one
     recorded with other physics than the config's ``env_kwargs``, is a ValueError naming it."""
-    from handover_gym import replay
+    from handover_gym import recording_file, replay
 
     files = settings["replay_dataset"]
     files = [files] if isinstance(files, str) else list(files)
@@ -177,7 +178,7 @@ def replay_training_set(settings: dict, env_kwargs: dict):
         if not Path(file).is_file():
             raise ValueError(f"handover_train.replay_dataset: no recording at {file} (make it with handover record "
                              f"--episodes N --seed S --no-snapshots --out {file})")
-        dataset = replay.Dataset.load(file)
+        dataset = recording_file.load(file)
         if dataset.env_kwargs != physics:
             raise ValueError(f"handover_train.replay_dataset: {file} was recorded with {dataset.env_kwargs}, the "
                              f"config's physics are {physics}")
@@ -186,6 +187,36 @@ def replay_training_set(settings: dict, env_kwargs: dict):
     if limit is not None and limit > len(episodes):
         raise ValueError(f"handover_train.replay_episodes: {limit} asked, the recordings hold {len(episodes)}")
     return replay.Dataset(physics, dataset.stride, episodes[:limit])
+
+
+def recordings_read(settings: dict) -> dict[str, str]:
+    """``{role: sha256}`` of the recordings a run on recordings reads (``training[i]``, ``validation``)."""
+    files = settings["replay_dataset"]
+    files = [files] if isinstance(files, str) else list(files)
+    hashes = {f"training[{i}]": file_sha256(file) for i, file in enumerate(files)}
+    hashes["validation"] = file_sha256(settings["validation_dataset"])
+    return hashes
+
+
+def check_same_recordings(out: Path, hashes: dict[str, str], resuming: bool) -> None:
+    """A run's first session writes ``DATASETS_FILE``; a resume must read the same recordings, byte
+    for byte (else ValueError naming the one that differs: the run would go on on other data)."""
+    path = out / DATASETS_FILE
+    if path.is_file():
+        try:
+            stored = json.loads(path.read_text())
+        except ValueError:
+            raise ValueError(f"{path}: not JSON; the run's recordings cannot be checked (use a new --out)") from None
+        if stored != hashes:
+            changed = sorted(k for k in set(stored) | set(hashes) if stored.get(k) != hashes.get(k))
+            raise ValueError(f"{out}: resumed on other recordings than it was trained on ({', '.join(changed)}: sha256 "
+                             f"{[stored.get(k, 'none')[:12] for k in changed]} then, {[hashes.get(k, 'none')[:12] for k in changed]} "
+                             "now); resume with the same files or train in a new --out")
+    elif resuming:
+        raise ValueError(f"{out}: a run on recordings without {DATASETS_FILE}: its recordings cannot be checked "
+                         "(train in a new --out)")
+    else:
+        write_atomically(path, (json.dumps(hashes, indent=1, sort_keys=True) + "\n").encode())
 
 
 def make_replay_vec_env(hyperparams: dict, settings: dict, seed: int, dataset):
@@ -396,6 +427,8 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
 
             training_set = replay_training_set(settings, env_kwargs)
             selection = DecidedSelection(algo, settings["validation_dataset"], settings["eval_episodes"], env_kwargs)
+            recordings = recordings_read(settings)
+            check_same_recordings(out, recordings, resuming=checkpoint is not None)
             env = make_replay_vec_env(hyperparams, settings, seed, training_set)
         else:
             env = make_vec_env_for(hyperparams, seed, settings["n_workers"], env_wrappers(hyperparams, settings))
@@ -437,7 +470,7 @@ def train(algo: str, seed: int, steps: int | None, out: Path | str, config: Path
         if training_set is not None:  # what the recordings cost, once, outside this run's wall time
             recorded = training_set.episodes
             info["training_set"] = {
-                "files": settings["replay_dataset"], "episodes": len(recorded),
+                "files": settings["replay_dataset"], "sha256": recordings, "episodes": len(recorded),
                 "env_steps": int(sum(e.steps for e in recorded)),
                 "record_cpu_s": float(sum(e.record_cpu_s for e in recorded)),
                 "label_cpu_s": float(sum(e.labels.cpu_s for e in recorded))}

@@ -20,6 +20,6 @@ handover_train:
   eval_freq: 100000
   eval_episodes: 200
   checkpoint_freq: 100000
-  replay_dataset: recordings/train-a.pkl
-  validation_dataset: recordings/validation.pkl
+  replay_dataset: recordings/train-a.h5
+  validation_dataset: recordings/validation.h5
   replay_shaping: exact

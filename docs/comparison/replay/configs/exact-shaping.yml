@@ -23,6 +23,6 @@ handover_train:
   eval_freq: 100000
   normalize: true
   release_prior: 0.002
-  replay_dataset: recordings/train-a.pkl
+  replay_dataset: recordings/train-a.h5
   replay_shaping: exact
-  validation_dataset: recordings/validation.pkl
+  validation_dataset: recordings/validation.h5

@@ -1,0 +1,178 @@
+"""Stateless policies scored over a whole recorded episode in one batched pass (issue 31, item 7):
+the scores and decisions are the per-step path's bit for bit (``train.batch_invariant``), and the
+harness's records by replay are the full play's."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from eval.harness import ReplayRunner, _EpisodeRunner, release_step
+from eval.policies import make_policy
+from handover_gym import replay
+from handover_gym.suites import load_suite
+from test_replay import short_scenario
+from train.batch_invariant import linear
+
+STATELESS_AGENTS = ["ppo", "dqn", "classifier"]  # the shipped agents that act on the observation alone
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    """``test``'s episode 0 (seed 0) recorded never releasing: each of ``STATELESS_AGENTS`` releases in it."""
+    env = replay.recording_env({})
+    return replay.record_episode(env, load_suite("test")[0], 0, 0)
+
+
+def test_linear_sums_each_output_in_the_documented_order():
+    """``linear`` is bias + x_0 w_0 + x_1 w_1 + ..., each operation rounded once (the same sum as
+    numpy operations), and a row's output is the same alone as in a batch.  Kills: fastmath
+    (reassociated or fused sums), another order of the inputs."""
+    rng = np.random.default_rng(0)
+    x, weight_t, bias = rng.standard_normal((300, 124)), rng.standard_normal((124, 64)), rng.standard_normal(64)
+    batch = linear(x, weight_t, bias)
+    for n in (0, 1, 299):
+        expected = bias.copy()
+        for j in range(124):
+            expected = expected + x[n, j] * weight_t[j]
+        assert np.array_equal(batch[n], expected)
+        assert np.array_equal(linear(x[n:n + 1], weight_t, bias)[0], expected)
+
+
+def per_step_scores(policy, observations):
+    """The policy's score of each observation, one at a time after ``reset`` (the path ``act`` takes)."""
+    policy.reset()
+    score = policy.probability if policy.name == "classifier" else policy.release_score
+    return np.array([score(o) for o in observations])
+
+
+def torch_scores(policy, observations):
+    """The same scores by the model's torch modules (a batch: within float rounding only)."""
+    from train.classifier import stacked_frames
+
+    x = torch.from_numpy(stacked_frames(observations.astype(np.float32), policy.frames))
+    with torch.no_grad():
+        if policy.name == "classifier":
+            standardized = (x - torch.from_numpy(policy.mean)) / torch.from_numpy(policy.std)
+            return torch.sigmoid(policy.net(standardized))[:, 0].numpy()
+        torch_policy = policy.model.policy
+        if hasattr(torch_policy, "q_net"):
+            q = torch_policy.q_net(x)
+        elif hasattr(torch_policy, "quantile_net"):
+            q = torch_policy.quantile_net(x).mean(dim=1)
+        else:
+            return torch.softmax(torch_policy.action_logits(x), 1)[:, 1].numpy()
+        return (q[:, 1] - q[:, 0]).numpy()
+
+
+@pytest.mark.parametrize("name", STATELESS_AGENTS)
+def test_batch_scores_and_decisions_equal_the_per_step_ones_bit_for_bit(recorded, name):
+    """Every shipped stateless agent on a whole recorded episode: ``release_scores`` /
+    ``probabilities`` (one pass) equal the one-at-a-time scores exactly, ``actions_over`` equals
+    ``act`` step by step, the agent releases in it, and the scores are the torch model's (rounding
+    aside).  Kills: the per-step path through torch (or any BLAS product), a frame stack off by one,
+    the classifier's confirmation miscounted, a layer or standardisation left out."""
+    policy = make_policy(name)
+    observations = recorded.observations()[:recorded.steps]
+    batched = policy.probabilities(observations) if name == "classifier" else policy.release_scores(observations)
+    assert np.array_equal(batched, per_step_scores(policy, observations))
+    policy.reset()
+    acted = np.array([policy.act(o) for o in observations])
+    assert np.array_equal(policy.actions_over(observations), acted)
+    assert acted.any()
+    np.testing.assert_allclose(batched, torch_scores(policy, observations), rtol=1e-5, atol=1e-6)
+
+
+def test_a_qr_dqn_agent_scores_alike_in_a_batch_and_step_by_step(recorded):
+    """QR-DQN (none shipped: an untrained one on the stacked features, standardised as training
+    does): its Q-gap, the mean over quantiles, equal in a batch and one at a time, and the torch
+    model's.  Kills: the quantiles' mean taken over the wrong axis, left out."""
+    from sb3_contrib import QRDQN
+
+    from train.agents import AgentPolicy
+    from train.normalize import Standardize
+
+    observations = recorded.observations()[:recorded.steps]
+    space = gym.spaces.Box(-np.inf, np.inf, (4 * observations.shape[1],), np.float32)
+    mean, std = observations.mean(0).tolist() * 4, (observations.std(0) + 1e-6).tolist() * 4
+
+    class Spaces(gym.Env):
+        observation_space, action_space = space, gym.spaces.Discrete(2)
+
+    torch.manual_seed(0)
+    model = QRDQN("MlpPolicy", Spaces(), buffer_size=1, policy_kwargs={"features_extractor_class": Standardize, "n_quantiles": 7,
+                                                        "features_extractor_kwargs": {"mean": mean, "std": std}})
+    policy = AgentPolicy(model, "qr-dqn")
+    batched = policy.release_scores(observations)
+    assert np.array_equal(batched, per_step_scores(policy, observations))
+    np.testing.assert_allclose(batched, torch_scores(policy, observations), rtol=1e-5, atol=1e-6)
+
+
+class StepByStep:
+    """A policy's per-step path only: ``reset`` and ``act``, no batched pass."""
+
+    def __init__(self, policy):
+        self.policy, self.name = policy, policy.name
+        self.reset, self.act = policy.reset, policy.act
+
+
+def test_the_harness_by_replay_gives_the_full_play_records(recorded):
+    """``release_step`` in one batched pass finds the per-step path's release, and the replay
+    runner's records (every field but wall time) are ``run_episode``'s full plays, each agent
+    releasing.  Kills: ``release_step`` reading the batch off by one observation or ignoring it."""
+    observations = recorded.observations()
+    for name in STATELESS_AGENTS:
+        policy = make_policy(name)
+        assert policy.batchable
+        assert release_step(policy, observations) == release_step(StepByStep(policy), observations) is not None
+    scenario = load_suite("test")[0]
+    replayed = ReplayRunner({}, None, STATELESS_AGENTS)((STATELESS_AGENTS, 0, scenario, 0))
+    full = _EpisodeRunner({}, None, STATELESS_AGENTS)
+    for record in replayed:
+        played = full((record["policy"], 0, scenario, 0))
+        assert record["release_time_s"] is not None
+        assert {k: v for k, v in record.items() if k != "wall_s"} == {k: v for k, v in played.items() if k != "wall_s"}
+
+
+class ActsTwo:
+    """A careless policy: action 2, which the env refuses."""
+
+    name = "acts-two"
+
+    def reset(self):
+        pass
+
+    def act(self, observation):
+        return 2
+
+
+def test_labelled_records_read_an_action_by_the_envs_rule(monkeypatch):
+    """``eval.labelled`` refuses an action the env refuses (2 is neither hold nor release), as a
+    play would, instead of taking any truthy action as a release."""
+    import eval.labelled as labelled
+
+    dataset = replay.record([short_scenario(0)], [20])
+    monkeypatch.setattr(labelled, "make_policy", lambda name: ActsTwo())
+    with pytest.raises(ValueError, match="action must be 0 \\(hold\\) or 1 \\(release\\), got 2"):
+        labelled.labelled_records(dataset.episodes, "acts-two")
+
+
+def test_recurrent_ppo_steps_its_lstm_as_sb3_does_within_float_rounding(recorded):
+    """``RecurrentActor`` (the shipped RecurrentPPO's LSTM in ``train.batch_invariant``'s float64
+    arithmetic) against SB3's torch modules (float32) stepped over a recorded episode: pi(release)
+    within 1e-6, and the same decisions at the shipped threshold.  Kills: a gate order other than
+    torch's (i, f, g, o), the cell state not carried, the features not standardised."""
+    policy = make_policy("recurrent-ppo")
+    observations = recorded.observations()[:recorded.steps]
+    mine = per_step_scores(policy, observations)
+    torch_policy = policy.model.policy
+    zeros = torch.zeros(torch_policy.lstm_hidden_state_shape)
+    state, theirs = (zeros, zeros), []
+    with torch.no_grad():
+        for k, observation in enumerate(observations):
+            distribution, state = torch_policy.get_distribution(torch.from_numpy(observation[None]), state,
+                                                                torch.tensor([1.0 if k == 0 else 0.0]))
+            theirs.append(float(distribution.distribution.probs[0, 1]))
+    np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-6)
+    assert ((mine > policy.threshold) == (np.array(theirs) > policy.threshold)).all()
+    assert (mine > policy.threshold).any()  # it releases in this episode: the decisions are a real check
