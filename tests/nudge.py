@@ -30,8 +30,9 @@ What it showed (issue 31): the observations are float32 (and the BioTac's counts
 nudge that chaos does not amplify leaves them exactly as they were (the v1 pins: 0.0, the physical
 figures 5e-13 relative); where chaos amplifies it (the grasp's settle, a release decided within a
 sample) it moves a settled grasp by up to 2.5e-3 and flips episode 4 of ``paper`` for GMM–Bayes in
-9 of 30 patterns.  It is a stand-in, not a bound: on MuJoCo 4.2.0 the v1 pin ``seed7_sampled_hold``
-leaves its pins by 0.12 with or without it.  No product
+7 of 30 patterns (docs/paper-experiment.md).  It is a stand-in, not a bound: another MuJoCo build
+(4.2.0) moves the v1 pin ``seed7_sampled_hold`` by 0.12 with or without it, which is why MuJoCo
+is pinned (docs/versions.md).  No product
 code changes: ``World.set_state`` and ``World.step`` are the only two places where the state an
 episode continues from is set and advanced.
 """

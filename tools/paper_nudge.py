@@ -18,12 +18,8 @@ package's grasp file does not hold this build's key of a paper world (a MuJoCo o
 that wrote it compiles another model: ``"file_keys_match": false``), the file's grasps are still
 used, read by position (``tests/grasp_file.py``: the file's worlds are in
 ``eval.ship_grasps.shipped_worlds()``'s order, as ``write_shipped_grasps`` writes them).  About
-6 s per copy on one core (195 s for 30, the machine shared).
-
-Measured (issue 31, MuJoCo 4.2.0, ``file_keys_match`` false): unnudged 20 of 20; nudged at the
-reset, 20 of 20 in 21 of 30 copies and 19 of 20 in 9; with ``--every-step``, 23 and 7; the only
-episode that changes is 4 (handover, released 0.171 s after the pull's onset, or
-``missed_handover``).
+6 s per copy on one core.  What it measured: docs/paper-experiment.md ("GMM–Bayes's 20 of 20 on
+another machine").
 """
 
 from __future__ import annotations
