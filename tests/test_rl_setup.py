@@ -252,19 +252,25 @@ def test_ablation_removes_each_item_in_turn(tmp_path):
 
 
 def test_recurrent_release_score_carries_the_lstm_state_as_predict_does(tmp_path):
-    """tau = 1/2 on pi(release) is the argmax: the thresholded RecurrentPPO plays predict's actions
-    over an episode.  Kills: a release_score that does not carry the LSTM state from step to step."""
+    """tau = 1/2 on pi(release) is the argmax: the thresholded RecurrentPPO (its LSTM stepped by
+    ``train.batch_invariant``) plays SB3's ``predict`` actions over an episode, and so does its own
+    argmax.  Kills: a release_score that does not carry the LSTM state from step to step."""
     from train.agents import AgentPolicy, load_model
 
     train("recurrent-ppo", 0, 200, tmp_path / "run", tiny_config("recurrent-ppo", tmp_path, normalize_episodes=1))
     model = load_model("recurrent-ppo", tmp_path / "run" / "final.zip")
     observations = episode_observations(40)
-    argmax = AgentPolicy(model, "argmax")
     scores = AgentPolicy(model, "scores")
-    probabilities = [scores.release_score(o) for o in observations]
-    with torch.no_grad():  # the decision boundary to the middle of these states, so that both actions occur
-        model.policy.action_net.bias[1] -= float(np.log(np.median(probabilities) / (1 - np.median(probabilities))))
-    thresholded = AgentPolicy(model, "tau", threshold=0.5)
-    actions = [argmax.act(o) for o in observations]
-    assert 0 < sum(actions) < len(actions)
-    assert [thresholded.act(o) for o in observations] == actions
+    gaps = np.sort([np.log(p / (1 - p)) for p in (scores.release_score(o) for o in observations)])
+    middle = len(gaps) // 2
+    assert gaps[middle] - gaps[middle - 1] > 1e-4  # no state within float rounding of the boundary
+    with torch.no_grad():  # the decision boundary between the middle states, so that both actions occur
+        model.policy.action_net.bias[1] -= float((gaps[middle - 1] + gaps[middle]) / 2)
+    state, start, expected = None, np.ones(1, bool), []
+    for o in observations:  # SB3's own recurrent play, torch modules
+        action, state = model.predict(o, state=state, episode_start=start, deterministic=True)
+        start = np.zeros(1, bool)
+        expected.append(int(action))
+    assert 0 < sum(expected) < len(expected)
+    for policy in (AgentPolicy(model, "tau", threshold=0.5), AgentPolicy(model, "argmax")):  # built after the edit
+        assert [policy.act(o) for o in observations] == expected
