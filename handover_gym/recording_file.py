@@ -47,6 +47,7 @@ import numpy as np
 from handover_gym import fingerprint
 from handover_gym.outcome import STATUSES
 from handover_gym.replay import TRUNCATED, Dataset, Labels, RecordedEpisode, physics_kwargs, recording_env
+from handover_gym.run_files import partial_path
 from handover_gym.scenarios import Scenario
 
 FORMAT = "handover_gym.recording/2"
@@ -100,7 +101,7 @@ def save(dataset: Dataset, path: Path | str) -> int:
         made_by = fingerprint.of_env(env)
     finally:
         env.close()
-    partial = path.with_name(path.name + ".partial")
+    partial = partial_path(path)
     try:
         with h5py.File(partial, "w") as f:
             _write(f, dataset, made_by)
@@ -112,14 +113,16 @@ def save(dataset: Dataset, path: Path | str) -> int:
     return path.stat().st_size
 
 
-def _column(group: h5py.Group, name: str, values, dtype=None) -> None:
-    data = np.asarray(values, dtype=dtype) if dtype is not _STRING else np.array(values, dtype=object)
+def _column(group: h5py.Group, name: str, values, dtype) -> None:
+    """One field: strings as HDF5 variable-length UTF-8; numbers chunked, gzip level 1 (shuffled
+    when floats), with Fletcher-32 checksums (an empty field plain)."""
     if dtype is _STRING:
-        group.create_dataset(name, data=data, dtype=_STRING)
-    else:
-        chunks = data.ndim > 0 and data.shape[0] > 0
-        group.create_dataset(name, data=data, fletcher32=chunks, compression="gzip" if chunks else None,
-                             compression_opts=1 if chunks else None, shuffle=chunks and data.dtype.kind == "f")
+        group.create_dataset(name, data=np.array(values, dtype=object), dtype=_STRING)
+        return
+    data = np.asarray(values, dtype=dtype)
+    chunks = data.shape[0] > 0
+    group.create_dataset(name, data=data, fletcher32=chunks, compression="gzip" if chunks else None,
+                         compression_opts=1 if chunks else None, shuffle=chunks and data.dtype.kind == "f")
 
 
 def _write(f: h5py.File, dataset: Dataset, made_by: fingerprint.Fingerprint) -> None:
@@ -150,7 +153,10 @@ def _write(f: h5py.File, dataset: Dataset, made_by: fingerprint.Fingerprint) -> 
             ("end_outcome", [json.dumps(e.end_outcome, sort_keys=True) for e in episodes], _STRING)):
         _column(g, name, values, dtype)
     g = f.create_group("observations")
-    rows = lambda name: np.concatenate([getattr(e, name) for e in episodes]) if episodes else np.zeros((0,))  # noqa: E731
+
+    def rows(name: str) -> np.ndarray:  # the field's rows of every episode, in order
+        return np.concatenate([getattr(e, name) for e in episodes]) if episodes else np.zeros((0,))
+
     _column(g, "forces", rows("forces").reshape(-1, 18), np.float64)
     if with_raw:
         _column(g, "raw", rows("raw").reshape(-1, *RAW_SHAPE), np.float32)
