@@ -207,12 +207,13 @@ def test_the_cli_turns_a_broken_recording_into_exit_2_and_one_line(tmp_path, cap
 def test_a_training_run_on_a_broken_recording_is_exit_2(tmp_path, capsys):
     from eval.cli import main
 
-    bad = tmp_path / "train.h5"
-    bad.write_bytes(pickle.dumps([1, 2, 3]))
+    bad, marker = tmp_path / "train.h5", tmp_path / "marker"
+    bad.write_bytes(pickle.dumps([_WritesMarker(marker)]))  # a crafted training set
     config = _replay_config("ppo", tmp_path, str(bad), bad)
     code = main(["train", "--algo", "ppo", "--seed", "0", "--out", str(tmp_path / "run"), "--config", str(config)])
     err = capsys.readouterr().err.strip()
     assert code == 2 and err.count("\n") == 0 and "pickle" in err, err
+    assert not marker.exists()  # handover train never ran the file's code
 
 
 def test_a_recording_exports_to_a_minari_dataset_that_minari_loads(recorded_file, tmp_path, monkeypatch):
