@@ -46,7 +46,8 @@ import numpy as np
 
 from handover_gym import fingerprint
 from handover_gym.outcome import STATUSES
-from handover_gym.replay import TRUNCATED, Dataset, Labels, RecordedEpisode, physics_kwargs, recording_env
+from handover_gym.replay import (TRUNCATED, Dataset, Labels, RecordedEpisode, physics_kwargs, recording_env,
+                                 release_outcomes)
 from handover_gym.run_files import partial_path
 from handover_gym.scenarios import Scenario
 
@@ -373,21 +374,14 @@ def _check_episode(episode: RecordedEpisode, pull, env, stride: int, where: str)
 
 
 def _check_labels(episode: RecordedEpisode, pull, env, where: str) -> None:
-    labels, n = episode.labels, episode.steps
+    labels = episode.labels
     handover = labels.status == "handover"
     if handover.any() and pull is None:
         raise RecordingError(f"{where}: field 'labels/status' holds a handover in an episode with no pull")
-    expected_latency = np.full(n, np.nan)
-    if pull is not None:
-        expected_latency[handover] = episode.time_s[:n][handover] - pull.start
+    expected_latency, expected = release_outcomes(env, episode, labels.status)
     if not np.array_equal(labels.latency_s, expected_latency, equal_nan=True):
         raise RecordingError(f"{where}: field 'labels/latency_s' is not release time less pull onset at the handovers "
                              "(and NaN elsewhere)")
-    spec = env.reward_spec
-    table = {status: (0.0 if status == TRUNCATED else env.reward_of(status, None)) for status in LABEL_STATUSES
-             if status != "handover"}
-    expected = np.array([table.get(s, np.nan) for s in labels.status])
-    expected[handover] = spec.handover - spec.latency_cost_per_s * expected_latency[handover]
     if not np.array_equal(labels.reward, expected):
         k = int(np.flatnonzero(labels.reward != expected)[0])
         raise RecordingError(f"{where}: field 'labels/reward' at step {k} is {float(labels.reward[k])!r}, the reward "

@@ -329,18 +329,29 @@ def label(env: ShadowHandoverEnv, episode: RecordedEpisode, grid: int = LABEL_GR
     statuses = np.empty(n, dtype=object)
     for a, b in zip(known, known[1:] + [n]):
         statuses[a:b] = played[a].status
-    pull = Scenario.from_dict(episode.scenario).pull
-    latency = np.full(n, np.nan)
-    reward = np.empty(n)
-    for k in range(n):
-        if statuses[k] == "handover":
-            latency[k] = float(episode.time_s[k]) - pull.start  # the tracker's release time - onset
-        reward[k] = 0.0 if statuses[k] == TRUNCATED else env.reward_of(statuses[k], latency[k])
+    statuses = statuses.astype(str)
+    latency, reward = release_outcomes(env, episode, statuses)
     mask = np.zeros(n, bool)
     mask[known] = True
-    episode.labels = Labels(statuses.astype(str), latency, reward, mask, time.perf_counter() - started,
+    episode.labels = Labels(statuses, latency, reward, mask, time.perf_counter() - started,
                             time.process_time() - started_cpu)
     return episode.labels
+
+
+def release_outcomes(env: ShadowHandoverEnv, episode: RecordedEpisode, statuses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The latency (s; NaN but for a handover) and reward a release at each step earns, given the
+    status it ends with at each step (``statuses``, str, one per step from 0): a handover's latency
+    is the tracker's, release time less pull onset; the reward the env's (``env.reward_of``, 0 for
+    a truncated branch).  ``label`` labels with it, and ``recording_file`` checks stored labels."""
+    handover = statuses == "handover"
+    latency = np.full(len(statuses), np.nan)
+    if handover.any():
+        latency[handover] = episode.time_s[:len(statuses)][handover] - Scenario.from_dict(episode.scenario).pull.start
+    kinds, inverse = np.unique(statuses, return_inverse=True)
+    reward = np.array([0.0 if s == TRUNCATED else np.nan if s == "handover" else env.reward_of(s, None)
+                       for s in kinds])[inverse.ravel()]
+    reward[handover] = [env.reward_of("handover", float(s)) for s in latency[handover]]
+    return latency, reward
 
 
 @dataclass

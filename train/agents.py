@@ -3,13 +3,13 @@
 ``AgentPolicy`` wraps a Stable-Baselines3 model loaded from its zip without any env: at
 ``reset`` it clears the recurrent state (RecurrentPPO's LSTM) and the frame stack; ``act`` feeds
 the observation alone (stacked as ``VecFrameStack`` stacks it during training, when the model was
-trained on stacked frames) to the model.  RecurrentPPO acts by ``model.predict(...,
-deterministic=True)``.  PPO, DQN and QR-DQN compute what ``predict`` computes -- the argmax of the
-action logits (PPO's mode of its categorical) or of the Q-values -- with their actor's weights
-evaluated by ``train.batch_invariant``, whose result for an observation does not depend on the
-batch it is in: ``actions_over`` scores a whole recorded episode in one pass with ``act``'s
+trained on stacked frames) to the model.  Every agent computes what ``model.predict(...,
+deterministic=True)`` computes -- the argmax of the action logits (PPO's and RecurrentPPO's mode
+of their categorical) or of the Q-values -- with its actor's weights evaluated by
+``train.batch_invariant``, whose result for an observation does not depend on the batch it is in:
+``actions_over`` scores a whole recorded episode of PPO, DQN or QR-DQN in one pass with ``act``'s
 decisions bit for bit (the harness's replay, ``eval.harness.release_step``; selection on recordings,
-``train.replay_selection``).
+``train.replay_selection``), and RecurrentPPO's LSTM is stepped in the same arithmetic.
 
 Names: ``ppo``, ``dqn``, ``recurrent-ppo`` and ``classifier`` load the shipped files in
 ``train/agents/`` (package data); ``ppo:PATH``, ``dqn:PATH``, ``recurrent-ppo:PATH`` and
@@ -170,11 +170,7 @@ class RecurrentActor:
     1e-7 of these.)"""
 
     def __init__(self, policy):
-        from train.normalize import Standardize
-
-        extractor = policy.pi_features_extractor
-        self.features = (network_of(standardize=(extractor.mean.numpy(), extractor.std.numpy()))
-                         if isinstance(extractor, Standardize) else network_of(extractor))
+        self.features = extractor_then(policy.pi_features_extractor)
         self.lstm = lstm_of(policy.lstm_actor)
         self.head = network_of(policy.mlp_extractor.policy_net, policy.action_net)
 
@@ -193,8 +189,6 @@ def actor_network(policy, asymmetric: bool) -> Network | QuantileMeans:
     QR-DQN's quantiles (``QuantileMeans`` takes their means), PPO's logits (through an asymmetric
     critic's standardisation of the observation alone, ``train.critic``); the features extractor
     a ``train.normalize.Standardize`` or SB3's ``FlattenExtractor`` (any other: ValueError)."""
-    from train.normalize import Standardize
-
     if hasattr(policy, "q_net"):
         extractor, body = policy.q_net.features_extractor, [policy.q_net.q_net]
     elif hasattr(policy, "quantile_net"):
@@ -202,11 +196,18 @@ def actor_network(policy, asymmetric: bool) -> Network | QuantileMeans:
     else:
         extractor = policy.features_extractor.standardize if asymmetric else policy.pi_features_extractor
         body = [policy.mlp_extractor.policy_net, policy.action_net]
-    if isinstance(extractor, Standardize):
-        network = network_of(*body, standardize=(extractor.mean.numpy(), extractor.std.numpy()))
-    else:
-        network = network_of(extractor, *body)
+    network = extractor_then(extractor, *body)
     return QuantileMeans(network, policy.quantile_net.n_quantiles) if hasattr(policy, "quantile_net") else network
+
+
+def extractor_then(extractor, *body) -> Network:
+    """The ``Network`` of a features extractor (``train.normalize.Standardize``: its mean and std;
+    SB3's flatten) followed by the torch modules ``body``."""
+    from train.normalize import Standardize
+
+    if isinstance(extractor, Standardize):
+        return network_of(*body, standardize=(extractor.mean.numpy(), extractor.std.numpy()))
+    return network_of(extractor, *body)
 
 
 class QuantileMeans:

@@ -10,7 +10,7 @@ success is best, not its argmax's.  At every selection point of a training run o
    the frame stack built as ``VecFrameStack`` builds it, zeros before the first observation --
    the bits ``AgentPolicy.release_score`` gives one observation at a time, hence the decisions
    ``act`` takes when the agent plays: ``train.batch_invariant``; RecurrentPPO's LSTM stepped over
-   the episodes in lockstep, its scores within float rounding of the one-at-a-time ones);
+   the episodes in lockstep, in the same arithmetic, with the same bits as one at a time);
 2. takes ``train.decision.candidates``' thresholds, and for each the first step whose score
    exceeds it in each episode;
 3. reads that release's status from the episode's exact label (``replay.label``: what a release

@@ -170,8 +170,7 @@ def replay_training_set(settings: dict, env_kwargs: dict):
     recorded with other physics than the config's ``env_kwargs``, is a ValueError naming it."""
     from handover_gym import recording_file, replay
 
-    files = settings["replay_dataset"]
-    files = [files] if isinstance(files, str) else list(files)
+    files = training_files(settings)
     physics = replay.physics_kwargs(env_kwargs)
     episodes = []
     for file in files:
@@ -189,11 +188,15 @@ def replay_training_set(settings: dict, env_kwargs: dict):
     return replay.Dataset(physics, dataset.stride, episodes[:limit])
 
 
+def training_files(settings: dict) -> list[str]:
+    """The training set's recordings (``handover_train.replay_dataset``: one path or a list), in order."""
+    files = settings["replay_dataset"]
+    return [files] if isinstance(files, str) else list(files)
+
+
 def recordings_read(settings: dict) -> dict[str, str]:
     """``{role: sha256}`` of the recordings a run on recordings reads (``training[i]``, ``validation``)."""
-    files = settings["replay_dataset"]
-    files = [files] if isinstance(files, str) else list(files)
-    hashes = {f"training[{i}]": file_sha256(file) for i, file in enumerate(files)}
+    hashes = {f"training[{i}]": file_sha256(file) for i, file in enumerate(training_files(settings))}
     hashes["validation"] = file_sha256(settings["validation_dataset"])
     return hashes
 
