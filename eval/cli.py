@@ -366,9 +366,10 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--episodes", default=None,
                      help="N: the first N episodes of each suite; N,SUITE=M: M of SUITE, N of the others")
     cmp.add_argument("--figure-episodes", type=int, default=None,
-                     help="test episodes of the trade-off sweeps and the per-seed IQM (default: as test)")
+                     help="episodes of each selection suite in the trade-off figure, and of test in the per-seed IQM "
+                     "(default: as test)")
     cmp.add_argument("--runs", default=None, help="comma-separated training run dirs: learning curves, seed IQM")
-    cmp.add_argument("--no-sweep", action="store_true", help="skip the threshold sweeps of the trade-off figure")
+    cmp.add_argument("--no-sweep", action="store_true", help="skip the trade-off figure (success against latency on the selection data)")
     cmp.add_argument("--workers", type=int, default=2)
     cmp.add_argument("--full-play", action="store_true",
                      help="play every policy's whole episode anew (default: record once, replay the releases)")

@@ -4,7 +4,8 @@ Every policy plays every suite through ``eval.harness.evaluate`` (``DIR/<suite>/
 all policies face the same episodes and the comparison is **paired**:
 
 * rates (handover, false release, drop and its causes, missed handover over pull episodes) with
-  Wilson 95 % intervals, latency median and p95, peak force (the harness's summary);
+  Wilson 95 % intervals, latency median and p90, the declared objective, peak force (the
+  harness's summary), and false releases over the episodes without a pull;
 * exact McNemar tests against ``gmm-bayes`` on success (``handover`` or ``held``), false release
   and drop: the two-sided binomial test on the discordant pairs (scipy ``binomtest``, McNemar 1947;
   exact, as the discordant counts here are often below 25);
@@ -12,9 +13,10 @@ all policies face the same episodes and the comparison is **paired**:
   scenario and release time; "none" when the person was doing nothing);
 * the distance to the issue's targets (false release <= 1 %, drop <= 1 %, missed <= 2 % of pulls
   on ``test``, twice those on ``holdout-objects``);
-* the trade-off figure (false release against missed handover on ``SWEEP_SUITE``): each rule's and
-  GMM's threshold sweep (``NAME@VALUE``) as a curve, each other policy as a point, all on the
-  same first ``figure_episodes`` episodes;
+* the trade-off figure (``frontier``: success against median latency on the selection data,
+  ``FRONTIER_SUITES``): each learned agent's candidate thresholds from its decision file, each
+  rule's and GMM's sweep (``NAME@VALUE``) played, as curves with the declared objective's choice
+  starred, each other policy (the oracle first) as a point, on the first ``figure_episodes`` of each;
 * with ``--runs``: learning curves of every seed (PNG) and the across-seed interquartile mean of
   each seed's ``best.zip`` on the first ``figure_episodes`` of ``SEED_SUITE`` with
   stratified-bootstrap intervals (``rliable``);
@@ -36,19 +38,19 @@ import numpy as np
 from baselines import BASELINES
 from eval.harness import (ORACLE, EPISODES_FILE, check_policies, evaluate, policy_label, success_count,
                           summarize_by_policy)
-from eval.statistics import mcnemar_exact, number_cell, percent_cell, percent_of
+from eval.statistics import mcnemar_exact, number_cell, percent_cell, percent_of, rate_with_ci
 from handover_gym.scenarios import Scenario
 from handover_gym.suites import SUITES, load_suite
 from handover_gym.outcome import SUCCESS_STATUSES
 from handover_gym.plotting import pyplot
 from train.agent_policy import AGENTS, shipped_path
 
-COMPARE_SUITES = ("test", "holdout-objects", "noise-stress", "receivers", "unintended-grasps", "paper")
+COMPARE_SUITES = ("test", "holdout-objects", "noise-stress", "receivers", "unintended-grasps", "gentle-pulls",
+                  "paper")
 REFERENCE = "gmm-bayes"
 PAIRED_METRICS = {"success": lambda r: r["status"] in SUCCESS_STATUSES,
                   "false_release": lambda r: r["status"] == "false_release",
                   "drop": lambda r: r["status"] == "drop"}
-SWEEP_SUITE = "test"
 # the sweeps' values bracket each rule's tuned parameter (baselines/rules.py, baselines/gmm_bayes.py)
 SWEEPS = {"threshold": (0.4, 0.6, 0.8, 1.0, 1.3), "load-share": (0.3, 0.45, 0.6, 0.75),
           "gmm-bayes": (0.5, 0.8, 0.9, 0.97, 0.995)}
@@ -178,17 +180,25 @@ def _suite(name: str, caps: dict[str, int]) -> list[Scenario]:
     return scenarios if cap is None else scenarios[:cap]
 
 
-def suite_table(suite: str, summary: dict, tests: dict) -> list[str]:
-    header = ["policy", "success %", "handover %", "false release %", "drop %", "missed % of pulls",
-              "latency median / p95 (s)", "peak force (N)", f"McNemar p vs {REFERENCE}: success / FR / drop"]
+def false_release_without_pull(records: list[dict], name: str) -> dict:
+    """``name``'s false releases over the episodes nobody pulls in (``rate_with_ci``): a gentle pull
+    must be told apart from a gentle push, and this is where telling them apart fails."""
+    mine = [r for r in records if r["policy"] == name and not r["has_pull"]]
+    return rate_with_ci(sum(r["status"] == "false_release" for r in mine), len(mine))
+
+
+def suite_table(suite: str, summary: dict, tests: dict, without_pull: dict) -> list[str]:
+    header = ["policy", "success %", "handover %", "false release %", "false release % of no-pull episodes",
+              "drop %", "missed % of pulls", "latency median / p90 (s)", "objective", "peak force (N)",
+              f"McNemar p vs {REFERENCE}: success / FR / drop"]
     lines = [f"### {suite}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, entry in summary.items():
         p = tests.get(name)
         cells = [policy_label(name), percent_of(success_count(entry), entry["episodes"]), percent_cell(entry["handover_rate"]),
-                 percent_cell(entry["false_release_rate"]), percent_cell(entry["drop_rate"]),
+                 percent_cell(entry["false_release_rate"]), percent_cell(without_pull[name]), percent_cell(entry["drop_rate"]),
                  percent_cell(entry["missed_handover_rate"]),
-                 f"{number_cell(entry['latency_median_s'])} / {number_cell(entry['latency_p95_s'])}",
-                 number_cell(entry["peak_force_median_N"]),
+                 f"{number_cell(entry['latency_median_s'])} / {number_cell(entry['latency_p90_s'])}",
+                 number_cell(entry["objective"], 3), number_cell(entry["peak_force_median_N"]),
                  "—" if p is None else " / ".join(f"{p[m]['p']:.3g}" for m in PAIRED_METRICS)]
         lines.append("| " + " | ".join(cells) + " |")
     return lines + [""]
@@ -225,47 +235,92 @@ def target_table(targets: dict) -> list[str]:
     return lines + [""]
 
 
-def plot_tradeoff(points: dict[str, dict], curves: dict[str, list[tuple[float, float, str]]], out_png: Path) -> None:
+FRONTIER_SUITES = ("validation", "validation-gentle")  # the selection data: what every choice reads
+
+
+def _frontier_point(figures: dict) -> tuple[float, float] | None:
+    """(median latency s, success %) of a rule's figures (``rule_figures``' or the harness's
+    summary's), None for a rule without a handover."""
+    if "success_rate" in figures:  # rule_figures'
+        latency, success = figures["latency_median_s"], figures["success_rate"]
+    else:  # the harness's summary
+        latency, success = figures["latency_median_s"], success_count(figures) / figures["episodes"]
+    return None if latency is None else (float(latency), 100 * float(success))
+
+
+def agent_frontier(name: str) -> dict:
+    """A shipped agent's frontier from its decision file: every candidate rule's validation figures
+    as ``train.decision`` (and the classifier's ``select_rule``) recorded them when it was chosen,
+    ``{"curve": [(latency_s, success %, threshold)], "chosen": (latency_s, success %)}``.  The
+    classifier's curve holds its chosen confirmation count fixed; a file chosen before the
+    declared objective (no latency recorded) is a ValueError naming it."""
+    from train.agent_policy import SB3_ALGOS, read_decision
+
+    path = shipped_path(name)
+    if name in SB3_ALGOS:
+        decision = read_decision(path, name)
+        if decision is None:
+            raise ValueError(f"{path}: no decision file; the frontier needs one (handover campaign decide)")
+        rules = {float(t): f for t, f in decision["candidates"].items()}
+        chosen = float(decision["threshold"])
+    else:
+        meta = json.loads(path.with_suffix(".json").read_text())
+        rules = {float(t): f for key, f in meta["validation"].items()
+                 for t, c in [key.split("x")] if int(c) == meta["confirm"]}
+        chosen = float(meta["threshold"])
+    if any("latency_median_s" not in f for f in rules.values()):
+        raise ValueError(f"{path}: its decision holds no latency (chosen before the declared objective); "
+                         "decide it again (handover campaign decide)")
+    curve = sorted((*point, t) for t, f in rules.items() if (point := _frontier_point(f)) is not None)
+    return {"curve": curve, "chosen": _frontier_point(rules[chosen])}
+
+
+def plot_frontier(frontiers: dict[str, dict], points: dict[str, tuple[float, float]], out_png: Path) -> None:
+    """Success against median latency: each policy's rules as a curve, the one the declared
+    objective chose as a star on it, each policy without a swept parameter as a point."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    for k, (base, curve) in enumerate(curves.items()):
-        xs, ys, labels = zip(*sorted(curve))
-        ax.plot(xs, ys, marker=".", color=f"C{k}", label=f"{base} sweep")
-        for x, y, label in curve:
-            ax.annotate(label, (x, y), fontsize=7, color=f"C{k}")
-    palette = plt.get_cmap("tab20")  # the points' colours: none repeats a curve's or another point's
-    for j, (name, (x, y)) in enumerate(points.items()):
-        ax.plot([x], [y], marker=POINT_MARKERS[j % len(POINT_MARKERS)], linestyle="none",
-                color=palette((2 * len(curves) + j) % palette.N), label=name)
-    ax.set_xlabel("missed handover (% of pulls)")
-    ax.set_ylabel("false release (% of episodes)")
-    ax.legend(fontsize=7)
+    for k, (name, frontier) in enumerate(frontiers.items()):
+        xs, ys, _ = zip(*frontier["curve"])
+        ax.plot(xs, ys, color=f"C{k}", linewidth=1, marker="." if len(xs) < 20 else None, label=name)
+        if frontier["chosen"] is not None:
+            ax.plot(*frontier["chosen"], marker="*", markersize=12, color=f"C{k}", markeredgecolor="k",
+                    linestyle="none")
+    for j, (name, point) in enumerate(points.items()):
+        ax.plot(*point, marker=POINT_MARKERS[j % len(POINT_MARKERS)], markersize=8, linestyle="none",
+                color="k" if name == ORACLE else f"C{len(frontiers) + j}", label=name)
+    ax.plot([], [], marker="*", markersize=12, color="w", markeredgecolor="k", linestyle="none",
+            label="the objective's choice")
+    ax.set_xlabel("median handover latency (s)")
+    ax.set_ylabel("success (%)")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out_png, dpi=120)
     plt.close(fig)
 
 
-def _miss_fr(entry: dict) -> tuple[float, float]:
-    return 100 * (entry["missed_handover_rate"]["rate"] or 0.0), 100 * entry["false_release_rate"]["rate"]
-
-
-def tradeoff(out: Path, policies: list[str], episodes: int | None, workers: int, play: str = "full") -> dict:
-    """The sweep policies on the first ``episodes`` of ``SWEEP_SUITE`` (all: None) and the figure,
-    each policy's point from the same episodes of its records; returns the plotted points."""
-    scenarios = load_suite(SWEEP_SUITE)[:episodes]
-    sweep_names = [f"{base}@{v}" for base, values in SWEEPS.items() if base in BASELINES for v in values]
-    summary = evaluate(scenarios, sweep_names, out / f"sweep-{SWEEP_SUITE}", workers=workers, play=play)
-    curves = {}
-    for name in sweep_names:
-        base, _, value = name.partition("@")
-        curves.setdefault(base, []).append((*_miss_fr(summary[name]), value))
-    played = summarize_by_policy([r for r in read_records(out / SWEEP_SUITE) if r["index"] < len(scenarios)
-                                  and r["policy"] in policies], policies)
-    if any(played[name]["episodes"] != len(scenarios) for name in policies):
-        raise ValueError(f"the trade-off needs the first {len(scenarios)} {SWEEP_SUITE} episodes of every policy")
-    points = {name: _miss_fr(played[name]) for name in policies}
-    plot_tradeoff(points, curves, out / "tradeoff.png")
-    return {"episodes": len(scenarios), "curves": curves, "points": points}
+def frontier(out: Path, policies: list[str], episodes: int | None, workers: int, play: str = "replay") -> dict:
+    """Each policy's frontier on the first ``episodes`` of each ``FRONTIER_SUITES`` (all: None):
+    the shipped agents' from their decision files (``agent_frontier``: those were chosen on the
+    whole selection data), the swept baselines' (``SWEEPS``) played by the harness on those
+    episodes with their tuned defaults as the chosen points, and every other policy (the oracle
+    first, which needs ``play="replay"``) as a point; ``out/frontier.png``; returns the plotted figures."""
+    scenarios = [s for suite in FRONTIER_SUITES for s in load_suite(suite)[:episodes]]
+    swept = [base for base in SWEEPS if base in BASELINES and base in policies]
+    agents = [name for name in policies if name in AGENTS]
+    others = [name for name in dict.fromkeys([ORACLE, *policies]) if name not in swept and name not in agents]
+    if play != "replay" and ORACLE in others:
+        others.remove(ORACLE)
+    sweep_names = [f"{base}@{v}" for base in swept for v in SWEEPS[base]]
+    summary = evaluate(scenarios, sweep_names + swept + others, out / "sweep-validation", workers=workers, play=play)
+    frontiers = {name: agent_frontier(name) for name in agents}
+    for base in swept:
+        curve = [(*point, v) for v in SWEEPS[base] if (point := _frontier_point(summary[f"{base}@{v}"])) is not None]
+        frontiers[base] = {"curve": sorted(curve), "chosen": _frontier_point(summary[base])}
+    points = {name: point for name in others if (point := _frontier_point(summary[name])) is not None}
+    plot_frontier(frontiers, points, out / "frontier.png")
+    return {"episodes": len(scenarios), "suites": list(FRONTIER_SUITES), "frontiers": frontiers, "points": points}
 
 
 def seed_policies(run_dir: Path) -> dict[str, str]:
@@ -302,8 +357,8 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
             runs: list[Path] | None = None, figure_episodes: int | None = None, play: str = "replay") -> dict:
     """Write ``comparison.md`` / ``.json`` (and the figures) in ``out``; returns the JSON.
     ``episodes`` caps each suite (an int: every suite; a string: ``parse_episodes``);
-    ``figure_episodes`` caps the trade-off's sweeps and the seeds' evaluations on ``test`` (None:
-    as many as ``test`` plays).  Every argument is checked first (ValueError naming it): suites
+    ``figure_episodes`` caps the trade-off's episodes of each selection suite and the seeds'
+    evaluations on ``test`` (None: as many as ``test`` plays).  Every argument is checked first (ValueError naming it): suites
     (``check_suites``), caps, ``runs`` (``check_runs``) and every policy, the seeds' too
     (``eval.harness.check_policies``).  ``play``: ``"replay"`` records each episode once and plays
     only the releases (``eval.harness.ReplayRunner``; needed for ``oracle``), ``"full"`` every episode anew."""
@@ -316,15 +371,16 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
     episodes = parse_episodes(None if episodes is None else str(episodes))
     present = check_suites(suites)
     labels = check_runs([Path(r) for r in runs]) if runs else {}
-    test_cap = _cap(episodes, SWEEP_SUITE)
+    test_cap = _cap(episodes, SEED_SUITE)
     figure_episodes = test_cap if figure_episodes is None else min(figure_episodes, test_cap or figure_episodes)
     policies = list(dict.fromkeys(policies or default_policies()))
     if REFERENCE not in policies:
         policies.append(REFERENCE)
     seed_names = [name for run_dir in labels.values() for name in seed_policies(run_dir).values()]
-    check_policies([n for n in policies if n != ORACLE] + seed_names, load_suite(SWEEP_SUITE)[0])  # every policy, before any is played
+    check_policies([n for n in policies if n != ORACLE] + seed_names, load_suite(SEED_SUITE)[0])  # every policy, before any is played
     result = {"policies": policies, "suites": present, "episodes_cap": episodes,
-              "summaries": {}, "mcnemar": {}, "false_release_by_event": {}, "drop_causes": {}}
+              "summaries": {}, "mcnemar": {}, "false_release_by_event": {}, "drop_causes": {},
+              "false_release_without_pull": {}}
     lines = ["# Comparison of release policies", "",
              f"Every policy on the same episodes of each suite (harness seed 0{_cap_text(episodes)}). "
              "Rates in % with Wilson 95 % intervals; *success* is a handover or, without a pull, holding; "
@@ -336,18 +392,31 @@ def compare(out: Path | str, policies: list[str] | None = None, suites: tuple[st
         result["summaries"][suite], result["mcnemar"][suite] = summary, tests
         result["false_release_by_event"][suite] = {n: false_release_breakdown(records, n) for n in policies}
         result["drop_causes"][suite] = {n: drop_causes(records, n) for n in policies}
-        lines += suite_table(suite, summary, tests)
+        result["false_release_without_pull"][suite] = without_pull = {
+            n: false_release_without_pull(records, n) for n in policies}
+        lines += suite_table(suite, summary, tests, without_pull)
         lines += ["False releases by the event in progress at the release: " + "; ".join(
             f"{n}: {b or '—'}" for n, b in result["false_release_by_event"][suite].items()), "",
                   "Drops by cause: " + "; ".join(f"{n}: {c or '—'}" for n, c in result["drop_causes"][suite].items()), ""]
     if next(iter(TARGET_SUITES)) in present:
         result["targets"] = targets = distance_to_targets(result["summaries"], policies)
         lines += target_table(targets)
-    if sweep and SWEEP_SUITE in present:
-        result["tradeoff"] = tradeoff(out, policies, figure_episodes, workers, play)
-        lines += ["## Trade-off", "", f"False release against missed handover on the first "
-                  f"{result['tradeoff']['episodes']} {SWEEP_SUITE} episodes: the sweeps as curves, every policy as a point.",
-                  "", f"![false release against missed handover on {SWEEP_SUITE}](tradeoff.png)", ""]
+    if sweep:
+        result["frontier"] = drawn = frontier(out, policies, figure_episodes, workers, play)
+        lines += ["## The trade-off: success against latency", "",
+                  f"Each policy's success against its handovers' median latency as its threshold sweeps, on "
+                  f"{drawn['episodes']} episodes of {' and '.join(FRONTIER_SUITES)} (the selection data): the "
+                  "learned agents' every candidate threshold as recorded in their decision files, the rules' "
+                  "sweeps played; a star marks the declared objective's choice (handover_gym.objective), "
+                  "each other policy is a point.", "", "![success against median latency](frontier.png)", "",
+                  "| policy | chosen: median latency | chosen: success | fastest rule within 2 points of the best success |",
+                  "| --- | --- | --- | --- |"]
+        for name, f in drawn["frontiers"].items():
+            best = max(y for _, y, _ in f["curve"])
+            fastest = min((x, y, t) for x, y, t in f["curve"] if y >= best - 2.0)
+            chosen = "| - | - |" if f["chosen"] is None else f"| {f['chosen'][0]:.2f} s | {f['chosen'][1]:.1f} % |"
+            lines.append(f"| {name} {chosen} {fastest[2]:.4g}: {fastest[0]:.2f} s, {fastest[1]:.1f} % |")
+        lines += [f"| {name} (point) | {x:.2f} s | {y:.1f} % | - |" for name, (x, y) in drawn["points"].items()] + [""]
     if labels:
         result["seeds"] = seeds = seed_figures(out, labels, figure_episodes, workers)
         lines += ["## Training seeds", "", "![validation success against env steps](learning_curves.png)", "",

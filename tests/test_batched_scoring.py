@@ -108,6 +108,36 @@ def test_a_qr_dqn_agent_scores_alike_in_a_batch_and_step_by_step(recorded):
     np.testing.assert_allclose(batched, torch_scores(policy, observations), rtol=1e-5, atol=1e-6)
 
 
+def test_a_window_mode_agent_scores_alike_in_a_batch_and_step_by_step(recorded):
+    """A PPO on the ``forces`` window (25 samples, unstacked; the ablation's forces history),
+    standardised by ``recorded_statistics``: the window's rows are flattened as the torch
+    extractor flattens them, batched and one at a time alike, and equal to the torch model's.
+    Kills: the batch path's rows left unflattened, the statistics of another layout."""
+    from stable_baselines3 import PPO
+
+    from train.agent_policy import AgentPolicy
+    from train.normalize import Standardize, recorded_statistics
+
+    observations = recorded.observations("forces", 25)[:recorded.steps]
+    mean, std = recorded_statistics([recorded], 1, "forces", 25)
+    assert len(mean) == 25 * 18
+
+    class Spaces(gym.Env):
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (25, 18), np.float32)
+        action_space = gym.spaces.Discrete(2)
+
+    torch.manual_seed(0)
+    model = PPO("MlpPolicy", Spaces(), policy_kwargs={"features_extractor_class": Standardize,
+                                                      "features_extractor_kwargs": {"mean": mean, "std": std}})
+    policy = AgentPolicy(model, "ppo")
+    batched = policy.release_scores(observations)
+    assert np.array_equal(batched, per_step_scores(policy, observations))
+    x = torch.from_numpy(observations.astype(np.float32))
+    with torch.no_grad():
+        reference = model.policy.get_distribution(x).distribution.probs[:, 1].numpy()
+    np.testing.assert_allclose(batched, reference, rtol=1e-5, atol=1e-6)
+
+
 class StepByStep:
     """A policy's per-step path only: ``reset`` and ``act``, no batched pass."""
 

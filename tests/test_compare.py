@@ -49,6 +49,16 @@ def test_false_release_is_attributed_to_the_event_in_progress():
     assert event.type not in event_at_release(record).split("+")
 
 
+def test_false_releases_without_a_pull_count_only_the_no_pull_episodes():
+    from eval.compare import false_release_without_pull
+
+    records = [{**_record("agent", i, status), "has_pull": pull} for i, (status, pull) in enumerate(
+        [("false_release", False), ("held", False), ("held", False), ("false_release", True), ("handover", True)])]
+    rate = false_release_without_pull(records, "agent")
+    assert (rate["count"], rate["rate"]) == (1, pytest.approx(1 / 3))
+    assert false_release_without_pull(records[3:], "agent")["rate"] is None  # no episode without a pull
+
+
 def test_compare_writes_the_report(tmp_path):
     result = compare(tmp_path, ["never", "threshold", "gmm-bayes"], suites=("paper",), episodes=2, workers=1,
                      sweep=False)
@@ -76,12 +86,40 @@ def test_iqm_and_learning_curves(tmp_path):
     assert (tmp_path / "curves.png").stat().st_size > 1000
 
 
-def test_tradeoff_figure_draws_sweeps_as_curves_and_policies_as_points(tmp_path):
-    from eval.compare import plot_tradeoff
+def test_frontier_figure_draws_curves_with_the_choice_and_points(tmp_path):
+    from eval.compare import plot_frontier
 
-    curves = {"threshold": [(40.0, 2.0, "0.4"), (10.0, 8.0, "1.0")], "gmm-bayes": [(30.0, 3.0, "0.9")]}
-    plot_tradeoff({"ppo": (20.0, 1.0), "dqn": (15.0, 4.0)}, curves, tmp_path / "tradeoff.png")
-    assert (tmp_path / "tradeoff.png").stat().st_size > 1000
+    frontiers = {"threshold": {"curve": [(0.3, 80.0, 0.4), (0.5, 90.0, 1.0)], "chosen": (0.5, 90.0)},
+                 "ppo": {"curve": [(0.2 + 0.01 * k, 50.0 + k, k) for k in range(40)], "chosen": None}}
+    plot_frontier(frontiers, {"oracle": (0.27, 99.0), "never": (1.0, 40.0)}, tmp_path / "frontier.png")
+    assert (tmp_path / "frontier.png").stat().st_size > 1000
+
+
+def test_agent_frontier_reads_every_candidate_and_the_choice(tmp_path, monkeypatch):
+    """The learned agents' curves are their decision files' candidates (success against median
+    latency), the chosen threshold marked; a rule without a handover is no point; a decision file
+    without latencies (chosen before the objective) is refused naming it."""
+    import eval.compare as compare_module
+    import train.agent_policy as agent_policy
+
+    def figures(success, latency):
+        return {"objective": 0.0, "success_rate": success, "false_release_rate": 0.0, "drop_rate": 0.0,
+                "missed_rate": 0.0, "latency_median_s": latency, "latency_p90_s": latency, "statuses": {}}
+
+    zip_path = tmp_path / "ppo.zip"
+    zip_path.write_bytes(b"model")
+    decision = {"algo": "ppo", "threshold": 0.8, "candidates": {"0.5": figures(0.7, 0.3), "0.8": figures(0.9, 0.5),
+                                                                 "0.99": figures(0.4, None)}}
+    (tmp_path / "ppo.decision.json").write_text(json.dumps(decision))
+    monkeypatch.setattr(compare_module, "shipped_path", lambda name: tmp_path / f"{name}.zip")
+    monkeypatch.setattr(agent_policy, "read_decision", lambda path, algo: json.loads(
+        (tmp_path / f"{algo}.decision.json").read_text()))
+    drawn = compare_module.agent_frontier("ppo")
+    assert drawn == {"curve": [(0.3, 70.0, 0.5), (0.5, 90.0, 0.8)], "chosen": (0.5, 90.0)}
+    del decision["candidates"]["0.8"]["latency_median_s"]
+    (tmp_path / "ppo.decision.json").write_text(json.dumps(decision))
+    with pytest.raises(ValueError, match="ppo.zip: its decision holds no latency"):
+        compare_module.agent_frontier("ppo")
 
 
 def test_episode_caps_per_suite():
@@ -111,17 +149,21 @@ def test_distance_to_targets_doubles_the_bounds_on_holdout_objects():
     assert "| a | 1.5 | **0.0** | **0.0** | **1.5** | 3.0 | **3.0** |" in target_table({"a": targets})
 
 
-def test_tradeoff_points_come_from_the_sweeps_episodes(tmp_path):
-    from eval.compare import SWEEPS, _miss_fr, read_records
+def test_frontier_plays_the_sweeps_and_the_oracle_on_the_selection_episodes(tmp_path):
+    from eval.compare import FRONTIER_SUITES, SWEEPS, _frontier_point, read_records
     from eval.harness import summarize_by_policy
 
-    result = compare(tmp_path, ["never", "gmm-bayes"], suites=("test",), episodes=3, workers=1, figure_episodes=2)
-    assert result["tradeoff"]["episodes"] == 2
-    sweep = read_records(tmp_path / "sweep-test")
-    assert {r["index"] for r in sweep} == {0, 1} and len(sweep) == 2 * sum(len(v) for v in SWEEPS.values())
-    first_two = summarize_by_policy([r for r in read_records(tmp_path / "test") if r["index"] < 2], ["never", "gmm-bayes"])
-    assert result["tradeoff"]["points"] == {n: _miss_fr(first_two[n]) for n in ("never", "gmm-bayes")}
-    assert "first 2 test episodes" in (tmp_path / "comparison.md").read_text()
+    result = compare(tmp_path, ["never", "gmm-bayes"], suites=("paper",), episodes=3, workers=1, figure_episodes=1)
+    drawn = result["frontier"]
+    assert drawn["episodes"] == len(FRONTIER_SUITES) and drawn["suites"] == list(FRONTIER_SUITES)
+    sweep = read_records(tmp_path / "sweep-validation")
+    names = [f"gmm-bayes@{v}" for v in SWEEPS["gmm-bayes"]] + ["gmm-bayes", "oracle", "never"]
+    assert sorted({r["policy"] for r in sweep}) == sorted(names) and len(sweep) == len(FRONTIER_SUITES) * len(names)
+    played = summarize_by_policy(sweep, names)
+    assert drawn["frontiers"]["gmm-bayes"]["chosen"] == _frontier_point(played["gmm-bayes"])
+    assert set(drawn["points"]) <= {"oracle", "never"} and "oracle" in drawn["points"]  # never hands nothing over
+    assert drawn["points"]["oracle"] == _frontier_point(played["oracle"])
+    assert (tmp_path / "frontier.png").exists() and "frontier.png" in (tmp_path / "comparison.md").read_text()
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -302,7 +302,7 @@ def test_the_driver_trains_the_replay_configs_and_ablates_their_items(tmp_path):
     """``--configs replay``: the four algorithms' files of train/configs/replay/; QR-DQN has no
     real-env config; each ablation variant changes its one setting of the full config."""
     from train.config import load_config
-    from train.driver import REPLAY_ABLATIONS, _algos, ablation_configs
+    from train.driver import REPLAY_ABLATIONS, _algos, _variants, ablation_configs
 
     assert _algos("ppo,dqn,qr-dqn,recurrent-ppo", "replay") == ["ppo", "dqn", "qr-dqn", "recurrent-ppo"]
     with pytest.raises(ValueError, match="qr-dqn"):
@@ -310,14 +310,33 @@ def test_the_driver_trains_the_replay_configs_and_ablates_their_items(tmp_path):
     configs = ablation_configs("ppo", tmp_path / "ppo", "replay")
     _, full = load_config("ppo", configs["full"])
     assert full["replay_dataset"] and full["replay_shaping"] == "none" and full["asymmetric_critic"]
-    changed = {variant: {k: v for k, v in load_config("ppo", path)[1].items() if v != full[k]}
-               for variant, path in configs.items() if variant != "full"}
-    assert changed == {"exact-shaping": {"replay_shaping": "exact"},
-                       "receiver-can-carry-label": {"replay_shaping": "receiver-can-carry"},
-                       "no-asymmetric-critic": {"asymmetric_critic": False}, "no-normalisation": {"normalize": False},
-                       "500-episodes": {"replay_episodes": 500}}  # no-shaping is PPO's full config: left out
+    full_hyperparams = load_config("ppo", configs["full"])[0]
+
+    def changes(path):
+        hyperparams, settings = load_config("ppo", path)
+        return ({k: v for k, v in hyperparams.items() if v != full_hyperparams.get(k)},
+                {k: v for k, v in settings.items() if v != full[k]})
+
+    changed = {variant: changes(path) for variant, path in configs.items() if variant != "full"}
+    env_kwargs = full_hyperparams["env_kwargs"]
+    assert changed == {"exact-shaping": ({}, {"replay_shaping": "exact"}),
+                       "receiver-can-carry-label": ({}, {"replay_shaping": "receiver-can-carry"}),
+                       "no-asymmetric-critic": ({}, {"asymmetric_critic": False}),
+                       "no-normalisation": ({}, {"normalize": False}),
+                       "500-episodes": ({}, {"replay_episodes": 500}),
+                       "window-10": ({"env_kwargs": {**env_kwargs, "window": 10}}, {}),
+                       "window-25": ({"env_kwargs": {**env_kwargs, "window": 25}}, {}),
+                       "frame-stack-16": ({"frame_stack": 16}, {}),
+                       "forces-history-25": ({"env_kwargs": {**env_kwargs, "observation": "forces", "window": 25},
+                                              "frame_stack": 1}, {"asymmetric_critic": False}),
+                       "raw-electrodes-20": ({"env_kwargs": {**env_kwargs, "observation": "raw", "window": 20},
+                                              "frame_stack": 1}, {"asymmetric_critic": False}),
+                       "small-batches": ({"batch_size": 512, "n_epochs": 10}, {})}  # no-shaping: PPO's full config
     configs = ablation_configs("dqn", tmp_path / "dqn", "replay")
     assert set(configs) == set(REPLAY_ABLATIONS) - {"exact-shaping", "no-asymmetric-critic"}  # DQN: exact, no critic
+    with pytest.raises(ValueError, match="variants must be comma-separated names of .*window-10"):
+        _variants("window-10,windw-25", "replay")
+    assert _variants("window-10", "replay") == ["window-10"] and _variants(None, "replay") is None
 
 
 def test_selection_reads_validation_and_validation_gentle_together(validation, tmp_path):

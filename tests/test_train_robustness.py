@@ -385,6 +385,8 @@ CONFIG_FAULTS = {  # name: (file text, what the one line must say)
     "env_kwargs unknown key": (_config_text(entry={"env_kwargs": {"observaton": "features"}}),
                                "env_kwargs: unknown key(s) ['observaton']"),
     "frame_stack -1": (_config_text(entry={"frame_stack": -1}), "frame_stack must be an integer >= 0"),
+    "frames of a window mode": (_config_text(entry={"frame_stack": 4, "env_kwargs": {"observation": "forces"}}),
+                                "frame_stack must be 0, 1 or null with observation 'forces'"),
 }
 
 

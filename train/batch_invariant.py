@@ -73,8 +73,10 @@ class Network:
         self.layers = layers
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """The outputs (rows, outputs) float64 of the rows of ``x`` (rows, inputs)."""
-        h = np.asarray(x, dtype=np.float32).astype(np.float64)
+        """The outputs (rows, outputs) float64 of the rows of ``x`` (rows, inputs; a window
+        observation's rows are flattened, as ``Standardize`` and SB3's ``FlattenExtractor`` do)."""
+        x = np.asarray(x, dtype=np.float32)
+        h = x.reshape(len(x), -1).astype(np.float64)
         for kind, *parameters in self.layers:
             if kind == "standardize":
                 mean, std = parameters

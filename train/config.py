@@ -193,6 +193,12 @@ def _check_hyperparams(algo: str, entry: dict, where: str) -> dict:
     frames = entry.get("frame_stack")
     if not (frames is None or (_is_int(frames) and frames >= 0)):
         raise ValueError(f"{where}.frame_stack must be an integer >= 0 or null, got {frames!r}")
+    observation = (entry.get("env_kwargs") or {}).get("observation", "features")
+    if frames is not None and frames > 1 and observation != "features":
+        # VecFrameStack interleaves a window's frames along its last axis, which the shipped agent's
+        # own stack (train.agent_policy) does not rebuild: a window mode is its own history
+        raise ValueError(f"{where}.frame_stack must be 0, 1 or null with observation {observation!r} (its "
+                         f"window is its history; frames stack only the features vector), got {frames!r}")
     wrappers = entry.get("env_wrapper")
     for dotted in ([] if wrappers is None else [wrappers] if isinstance(wrappers, str) else
                    wrappers if isinstance(wrappers, list) and wrappers else [wrappers]):

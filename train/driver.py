@@ -5,6 +5,8 @@
     handover campaign export --out runs/i19 --algos ppo,dqn,recurrent-ppo [--agents-dir train/agents]
     handover campaign report --out runs/i19 --reference gmm-bayes=0.40 --reference never=0.27 ...
     handover campaign ablation --algo dqn --seed 0 --steps 500000 --out runs/i19-ablation --background
+    handover campaign ablation --configs replay --algo ppo --seed 0 --steps 1000000 --out runs/replay-ablation \
+        --variants no-asymmetric-critic,window-10,window-25,frame-stack-16,forces-history-25,raw-electrodes-20,small-batches
     handover campaign train --configs replay --algos ppo,dqn,qr-dqn,recurrent-ppo --seeds 0,1,2,3,4 \
         --steps 1000000 --out runs/replay --background     # on recordings (train/configs/replay/)
 
@@ -37,7 +39,11 @@
 * ``ablation``: the algorithm's config with each of the RL set-up's items 1-3 (gamma = 1, the
   shaping, the exploration; ``train.training_run``) removed in turn
   (``ABLATIONS``), one seed each, trained and decided like the full set-up; item 4 (the decision
-  rule) is the full run's argmax against its threshold.  ``OUT/ablation.md`` / ``.json``.
+  rule) is the full run's argmax against its threshold.  With ``--configs replay`` the items are
+  ``REPLAY_ABLATIONS``': the shaping, the critic, the normalisation, the data's size, the earlier
+  evidence (windows, frame stack, the forces' history, the raw electrodes) and the batches;
+  ``--variants`` trains only those named (and the full config).  ``OUT/ablation.md`` / ``.json``:
+  each variant's decided validation objective, success, false release, drop and median latency.
 """
 
 from __future__ import annotations
@@ -105,14 +111,50 @@ def _setting(key: str, value):
     return change
 
 
+def _sees(observation: str | None = None, window: int | None = None, frame_stack: int | None = None):
+    """A variant that changes what the policy sees: the observation mode, its window (samples at
+    100 Hz), the frame stack.  A window mode (``forces``, ``raw``) trains without the asymmetric
+    critic, whose privileged columns extend a flat observation only (``train.critic``): read it
+    against ``no-asymmetric-critic`` as well as ``full``."""
+    def change(env: dict, settings: dict, algo: str) -> None:
+        kwargs = env.setdefault("env_kwargs", {})
+        if observation is not None:
+            kwargs["observation"] = observation
+            if observation != "features":
+                settings["asymmetric_critic"] = False
+        if window is not None:
+            kwargs["window"] = window
+        if frame_stack is not None:
+            env["frame_stack"] = frame_stack
+    return change
+
+
+# the learners' shapes before the replay configs took large batches (PPO: 512-sample minibatches,
+# 10 epochs; DQN and QR-DQN: 64-sample batches, 64 gradient steps per 256 transitions as 2 per 8)
+SMALL_BATCHES = {"ppo": {"batch_size": 512, "n_epochs": 10}, "recurrent-ppo": {"batch_size": 512, "n_epochs": 10},
+                 "dqn": {"batch_size": 64, "gradient_steps": 64}, "qr-dqn": {"batch_size": 64, "gradient_steps": 64}}
+
+
+def _small_batches(env: dict, settings: dict, algo: str) -> None:
+    env.update(SMALL_BATCHES[algo])
+
+
 # the shaping items set each potential in turn (the configs differ: PPO's trains unshaped, the
-# others on the exact label); a variant that leaves its algorithm's config as it is is left out
+# others on the exact label); then the earlier evidence (longer windows of the paper's features,
+# a longer frame stack, the forces' own history, where the load moving to the person shows as
+# ᴮf falling, and the raw electrodes) and the learner's batches; a variant that leaves its
+# algorithm's config as it is is left out
 REPLAY_ABLATIONS = {"full": None, "no-shaping": _setting("replay_shaping", "none"),
                     "exact-shaping": _setting("replay_shaping", "exact"),
                     "receiver-can-carry-label": _setting("replay_shaping", "receiver-can-carry"),
                     "no-asymmetric-critic": _setting("asymmetric_critic", False),
                     "no-normalisation": _setting("normalize", False),
-                    "500-episodes": _setting("replay_episodes", 500)}
+                    "500-episodes": _setting("replay_episodes", 500),
+                    "window-10": _sees(window=10), "window-25": _sees(window=25),
+                    "frame-stack-16": _sees(frame_stack=16),
+                    "forces-history-25": _sees(observation="forces", window=25, frame_stack=1),
+                    "raw-electrodes-20": _sees(observation="raw", window=20, frame_stack=1),
+                    "small-batches": _small_batches}
 CONFIG_SETS = {"real": (CONFIGS, ABLATIONS), "replay": (REPLAY_CONFIGS, REPLAY_ABLATIONS)}
 
 
@@ -312,24 +354,49 @@ def ablation_configs(algo: str, out: Path, config_set: str = "real") -> dict[str
     return configs
 
 
-def ablation(algo: str, seed: int, steps: int, out: Path, episodes: int, config_set: str = "real") -> dict:
-    """Train and decide every variant (``OUT/<variant>/<algo>/seed-S``); ``OUT/ablation.md`` / ``.json``."""
+def _variants(text: str | None, config_set: str) -> list[str] | None:
+    """``--variants``: comma-separated names of the config set's ablation items (None: all)."""
+    if text is None:
+        return None
+    known = tuple(CONFIG_SETS[config_set][1])
+    variants = [v for v in text.split(",") if v]
+    bad = sorted(set(variants) - set(known))
+    if bad or not variants:
+        raise ValueError(f"variants must be comma-separated names of {known} (--configs {config_set}), got {text!r}")
+    return variants
+
+
+def _ablation_row(figures: dict, full: dict | None) -> str:
+    latency = figures["latency_median_s"]
+    change = "" if full is None else f"{figures['objective'] - full['objective']:+.3f}"
+    return (f"| {figures['objective']:.3f} | {change} | {100 * figures['success_rate']:.1f} % | "
+            f"{100 * figures['false_release_rate']:.1f} % | {100 * figures['drop_rate']:.1f} % | "
+            f"{'-' if latency is None else f'{latency:.2f} s'} |")
+
+
+def ablation(algo: str, seed: int, steps: int, out: Path, episodes: int, config_set: str = "real",
+             variants: list[str] | None = None) -> dict:
+    """Train and decide every variant (``OUT/<variant>/<algo>/seed-S``; ``variants``: only those and
+    the full config); ``OUT/ablation.md`` / ``.json``: each variant's decided validation figures
+    (``handover_gym.objective.rule_figures``), the full run's argmax as ``no-decision-rule``."""
     rows = {}
     for variant, config in ablation_configs(algo, out, config_set).items():
+        if variants is not None and variant != "full" and variant not in variants:
+            continue
         root = out / variant
         run = root / algo / f"seed-{seed}"
         root.mkdir(parents=True, exist_ok=True)
         train_runs(root, [(algo, seed, run, config)], steps)
         decide(root, episodes)
         decision = decided(run, algo)
-        rows[variant] = decision["validation"]["objective"]
+        rows[variant] = decision["validation"]
         if variant == "full":
-            rows["no-decision-rule"] = decision["argmax"]["objective"]
-    lines = ["| variant | validation objective (decided; no-decision-rule: argmax) | change from full |",
-             "| --- | --- | --- |"]
-    lines += [f"| {v} | {s:.3f} | {s - rows['full']:+.3f} |" for v, s in rows.items()]
+            rows["no-decision-rule"] = decision["argmax"]
+    lines = ["| variant | validation objective (decided; no-decision-rule: argmax) | change from full | success | "
+             "false release | drop | median latency |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {v} " + _ablation_row(f, None if v == "full" else rows["full"]) for v, f in rows.items()]
     (out / "ablation.md").write_text("\n".join(lines) + "\n")
-    (out / "ablation.json").write_text(json.dumps({"algo": algo, "seed": seed, "steps": steps, "objective": rows},
+    (out / "ablation.json").write_text(json.dumps({"algo": algo, "seed": seed, "steps": steps, "variants": rows},
                                                   indent=1) + "\n")
     return rows
 
@@ -414,6 +481,8 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
                        help="the real env's configs (train/configs/) or training on recordings' (train/configs/replay/)")
         if name == "ablation":
             p.add_argument("--episodes", type=int, default=200, help="validation episodes of each threshold choice")
+            p.add_argument("--variants", default=None, help="comma-separated ablation items (default: all of the "
+                           "config set's); the full config is always trained")
     p = sub.add_parser("decide")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--episodes", type=int, default=200)
@@ -438,6 +507,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         elif args.command == "ablation":
             _algos(args.algo, args.configs)
             _one_seed(args.seed)
+            _variants(args.variants, args.configs)
         elif args.command == "report":
             _references(args.reference)
         elif args.command == "export":
@@ -457,7 +527,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                                                    for a in algos for s in seeds], args.steps)
                 else:
                     result = ablation(_algos(args.algo, args.configs)[0], _one_seed(args.seed), args.steps, args.out,
-                                      args.episodes, args.configs)
+                                      args.episodes, args.configs, _variants(args.variants, args.configs))
         elif args.command == "decide":
             result = decide(args.out, args.episodes)
         elif args.command == "export":

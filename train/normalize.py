@@ -22,7 +22,6 @@ import numpy as np
 import torch
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from handover_gym.observations import FEATURES_DIM
 
 STAT_EPISODES = 20  # ~8k samples of ~400 steps each; every feature's std is then known to a few %
 STD_FLOOR = 1e-6  # a feature constant in the rollouts (e.g. an unused channel) passes through unscaled
@@ -42,8 +41,8 @@ def recorded_statistics(episodes: list, frames: int, observation: str = "feature
                         ) -> tuple[list[float], list[float]]:
     """``observation_statistics`` of recorded never-release rollouts (``replay.RecordedEpisode``s:
     the observations the env gave, bit for bit), for training on recordings."""
-    inputs = np.concatenate([e.observations(observation, window) for e in episodes]).reshape(-1, FEATURES_DIM)
-    mean, std = inputs.mean(0), np.maximum(inputs.std(0), STD_FLOOR)
+    inputs = np.concatenate([e.observations(observation, window) for e in episodes])
+    mean, std = inputs.mean(0).ravel(), np.maximum(inputs.std(0), STD_FLOOR).ravel()  # a window mode: flattened
     return np.tile(mean, frames).astype(float).tolist(), np.tile(std, frames).astype(float).tolist()
 
 
