@@ -111,18 +111,35 @@ def _default_policy_factory(name: str):
     return make_policy(name)
 
 
+def observation_kwargs(policy, env_kwargs: dict) -> dict:
+    """The env arguments of what ``policy`` sees: a learned agent's own, as it was trained
+    (``AgentPolicy.observation_kwargs``, from its decision file), else ``env_kwargs``' (the
+    defaults where it names none)."""
+    own = getattr(policy, "observation_kwargs", None) or {}
+    return {"observation": own.get("observation", env_kwargs.get("observation", "features")),
+            "window": own.get("window", env_kwargs.get("window", DEFAULT_WINDOW))}
+
+
 class _EpisodeRunner:
-    """One env and one policy per name, built once, playing (policy name, index, scenario, seed)
-    tasks; lives in the evaluating process (one worker) or in each worker process."""
+    """One env per observation the policies see (``observation_kwargs``) and one policy per name,
+    built once, playing (policy name, index, scenario, seed) tasks; lives in the evaluating
+    process (one worker) or in each worker process."""
 
     def __init__(self, env_kwargs: dict, policy_factory: Callable | None, policy_names: list[str]):
         factory = policy_factory or _default_policy_factory
-        self.env = ShadowHandoverEnv(**env_kwargs)
         self.policies = {name: factory(name) for name in policy_names}
+        self.envs: dict[tuple, ShadowHandoverEnv] = {}
+        self.env_of = {}
+        for name, policy in self.policies.items():
+            seen = observation_kwargs(policy, env_kwargs)
+            key = tuple(sorted(seen.items()))
+            if key not in self.envs:
+                self.envs[key] = ShadowHandoverEnv(**{**env_kwargs, **seen})
+            self.env_of[name] = self.envs[key]
 
     def __call__(self, task: tuple[str, int, Scenario, int]) -> dict:
         name, index, scenario, seed = task
-        return play_episode(self.env, self.policies[name], scenario, seed, index)
+        return play_episode(self.env_of[name], self.policies[name], scenario, seed, index)
 
 
 # -- the harness by replay ---------------------------------------------------------------------
@@ -191,14 +208,14 @@ class ReplayRunner:
     def __init__(self, env_kwargs: dict, policy_factory: Callable | None, policy_names: list[str]):
         factory = policy_factory or _default_policy_factory
         self.env = replay.recording_env(env_kwargs)
-        self.mode = env_kwargs.get("observation", "features")
-        self.window = env_kwargs.get("window", DEFAULT_WINDOW)
         self.policies = {name: factory(name) for name in policy_names if name != ORACLE}
+        # what each policy sees (observation_kwargs): a recording serves every mode and window
+        self.seen = {name: observation_kwargs(policy, env_kwargs) for name, policy in self.policies.items()}
 
     def __call__(self, task: tuple[list[str], int, Scenario, int]) -> list[dict]:
         names, index, scenario, seed = task
         episode = replay.record_episode(self.env, scenario, seed, index)
-        observations = episode.observations(self.mode, self.window)
+        observations = {}  # per (mode, window), built once for the policies that see it
         share_s = episode.record_wall_s / len(names)
         records = []
         for name in names:
@@ -207,7 +224,10 @@ class ReplayRunner:
                 replay.label(self.env, episode)
                 k = episode.oracle_step()
             else:
-                k = release_step(self.policies[name], observations)
+                seen = (self.seen[name]["observation"], self.seen[name]["window"])
+                if seen not in observations:
+                    observations[seen] = episode.observations(*seen)
+                k = release_step(self.policies[name], observations[seen])
             branch = replay.play_release(self.env, episode, k)
             records.append(branch_record(branch, name, index, seed, episode.scenario,
                                          share_s + time.perf_counter() - started))
@@ -226,9 +246,9 @@ def check_policies(policy_names: list[str], scenario: Scenario, seed: int = 0,
         policies[name] = policy = factory(name)
         if policy.name != name:
             raise ValueError(f"policy_factory({name!r}) made a policy named {policy.name!r}")
-    env = ShadowHandoverEnv(**(env_kwargs or {}))
-    try:
-        for name, policy in policies.items():
+    for name, policy in policies.items():
+        env = ShadowHandoverEnv(**{**(env_kwargs or {}), **observation_kwargs(policy, env_kwargs or {})})
+        try:
             observation, _ = env.reset(seed=seed, options={"scenario": scenario})
             try:
                 policy.reset()
@@ -236,8 +256,8 @@ def check_policies(policy_names: list[str], scenario: Scenario, seed: int = 0,
             except Exception as err:  # whatever the policy raises, said in one line naming it
                 raise ValueError(f"policy {name!r} fails on the first step of an episode: "
                                  f"{type(err).__name__}: {err}") from err
-    finally:
-        env.close()
+        finally:
+            env.close()
 
 
 def _run_description(scenarios: list[Scenario], policy_names: list[str], seed: int, env_kwargs: dict,

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from eval.compare import paired_tests
-from eval.harness import ORACLE, release_step
+from eval.harness import ORACLE, observation_kwargs, release_step
 from eval.policies import make_policy
 from eval.statistics import median, number_cell, percent_cell, rate_with_ci
 from handover_gym import replay
@@ -45,9 +45,9 @@ REFERENCE = "gmm-bayes"
 
 def labelled_records(episodes: list[replay.RecordedEpisode], name: str, env_kwargs: dict | None = None) -> list[dict]:
     """One record per episode of policy ``name`` (``oracle``: the first handover label)."""
-    kwargs = env_kwargs or {}
-    mode, window = kwargs.get("observation", "features"), kwargs.get("window", DEFAULT_WINDOW)
     policy = None if name == ORACLE else make_policy(name)
+    seen = observation_kwargs(policy, env_kwargs or {})  # a learned agent's own, as trained
+    mode, window = seen["observation"], seen["window"]
     records = []
     for episode in episodes:
         if episode.labels is None:

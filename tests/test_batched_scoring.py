@@ -164,6 +164,37 @@ def test_the_harness_by_replay_gives_the_full_play_records(recorded):
         assert {k: v for k, v in record.items() if k != "wall_s"} == {k: v for k, v in played.items() if k != "wall_s"}
 
 
+def test_an_agent_is_played_on_the_observation_its_decision_file_names(recorded, tmp_path):
+    """An agent whose decision file says it sees the features over a 10-sample window is played on
+    them by both harness paths (replay and full play, the same records), not on the env's default
+    window; a decision file naming an unknown mode is refused naming the file.  Kills: the harness
+    feeding every policy the env's own observation (a window-25 agent has the window-5 shape)."""
+    import json
+    import shutil
+
+    from train.agent_policy import make_agent, shipped_path
+
+    shutil.copyfile(shipped_path("ppo"), tmp_path / "ppo.zip")
+    decision = json.loads(shipped_path("ppo").with_suffix(".decision.json").read_text())
+    (tmp_path / "ppo.decision.json").write_text(json.dumps({**decision, "observation": {"observation": "features",
+                                                                                        "window": 10}}))
+    name = f"ppo:{tmp_path / 'ppo.zip'}"
+    policy = make_agent(name)
+    assert policy.observation_kwargs == {"observation": "features", "window": 10}
+    scenario = load_suite("test")[0]
+    [replayed] = ReplayRunner({}, None, [name])(([name], 0, scenario, 0))
+    played = _EpisodeRunner({}, None, [name])((name, 0, scenario, 0))
+    assert {k: v for k, v in replayed.items() if k != "wall_s"} == {k: v for k, v in played.items() if k != "wall_s"}
+    # the window matters to this agent: on the default window it releases elsewhere
+    assert release_step(policy, recorded.observations("features", 10)) != release_step(policy, recorded.observations())
+    [default] = ReplayRunner({}, None, ["ppo"])((["ppo"], 0, scenario, 0))
+    assert replayed["release_time_s"] != default["release_time_s"]
+    (tmp_path / "ppo.decision.json").write_text(json.dumps({**decision, "observation": {"observation": "pixels",
+                                                                                        "window": 10}}))
+    with pytest.raises(ValueError, match="ppo.decision.json: not a decision file .observation must be"):
+        make_agent(name)
+
+
 class ActsTwo:
     """A careless policy: action 2, which the env refuses."""
 

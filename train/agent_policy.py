@@ -31,12 +31,14 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from handover_gym.observations import FEATURES_DIM
+from handover_gym.observations import DEFAULT_WINDOW, FEATURES_DIM, MAX_WINDOW, OBSERVATION_MODES
 from handover_gym.run_files import file_sha256
 from train.batch_invariant import Network, group_means, lstm_of, network_of
 from train.classifier import stacked_frames
 
 AGENTS = ("ppo", "dqn", "qr-dqn", "recurrent-ppo", "classifier")
+# what an agent sees unless its decision file says otherwise (files written before it said): the env's default
+DEFAULT_OBSERVATION = {"observation": "features", "window": DEFAULT_WINDOW}
 SB3_ALGOS = ("ppo", "dqn", "qr-dqn", "recurrent-ppo")
 OFF_POLICY = ("dqn", "qr-dqn")  # a replay buffer beside each checkpoint; a Q-value head
 ACTION_SPACE = gym.spaces.Discrete(2)  # ShadowHandoverEnv: 0 hold, 1 release
@@ -83,8 +85,11 @@ class AgentPolicy:
     (``RecurrentActor``, the same arithmetic with its LSTM) is stepped one observation at a time
     (``batchable`` False: its score depends on its state)."""
 
-    def __init__(self, model, name: str, threshold: float | None = None):
+    def __init__(self, model, name: str, threshold: float | None = None, observation_kwargs: dict | None = None):
         self.model, self.name, self.threshold = model, name, threshold
+        # what it sees, as trained: {"observation": mode, "window": samples} (its decision file's), which
+        # the harness plays it on; None: the env's own (an agent without a decision file)
+        self.observation_kwargs = observation_kwargs
         policy = model.policy
         # the actor's input: an asymmetric critic's extra (privileged) columns are never fed (train.critic)
         extractor = getattr(policy, "features_extractor", None)
@@ -243,18 +248,17 @@ def read_decision(agent: Path | str, algo: str) -> dict | None:
         raise ValueError(f"{path}: not a decision file (threshold must be a finite number, got {threshold!r})")
     if decision.get("algo") != algo:
         raise ValueError(f"{path}: a decision of a {decision.get('algo')!r} agent, the zip beside it is {algo!r}")
+    seen = decision.get("observation", DEFAULT_OBSERVATION)
+    if (not isinstance(seen, dict) or set(seen) != set(DEFAULT_OBSERVATION)
+            or seen["observation"] not in OBSERVATION_MODES or isinstance(seen["window"], bool)
+            or not isinstance(seen["window"], int) or not 2 <= seen["window"] <= MAX_WINDOW):
+        raise ValueError(f"{path}: not a decision file (observation must be {{'observation': one of "
+                         f"{OBSERVATION_MODES}, 'window': an integer in [2, {MAX_WINDOW}]}}, got {seen!r})")
     recorded = decision.get("model_sha256")
     if recorded is not None and recorded != file_sha256(agent):
         raise ValueError(f"{path}: chosen for another model than {Path(agent).name} (its sha256 differs); "
                          "choose it again (handover campaign decide)")
     return decision
-
-
-def read_threshold(agent: Path | str, algo: str) -> float | None:
-    """The chosen threshold of the agent's checked decision file (``read_decision``), None (the
-    argmax) without one."""
-    decision = read_decision(agent, algo)
-    return None if decision is None else float(decision["threshold"])
 
 
 def algo_of_policy(policy_class) -> str | None:
@@ -367,6 +371,8 @@ def make_agent(name: str):
 
         policy = ClassifierPolicy.load(file)
     else:
-        policy = AgentPolicy(load_model(base, file), name, read_threshold(file, base))
+        decision = read_decision(file, base)
+        policy = AgentPolicy(load_model(base, file), name, None if decision is None else float(decision["threshold"]),
+                             None if decision is None else decision.get("observation", DEFAULT_OBSERVATION))
     policy.name = name
     return policy

@@ -39,7 +39,8 @@ import numpy as np
 
 from handover_gym.objective import choice_key
 from handover_gym.run_files import file_sha256, write_atomically
-from train.agent_policy import SB3_ALGOS, AgentPolicy, checked_model_data, decision_path, load_model
+from train.agent_policy import (DEFAULT_OBSERVATION, SB3_ALGOS, AgentPolicy, checked_model_data, decision_path,
+                                load_model)
 from train.classifier import first_release, replay_rules, score_trace
 from train.episodes import recorded_validation, validation_scenarios
 
@@ -90,13 +91,17 @@ def choose_threshold(algo: str, agent: Path | str, episodes: int = DEFAULT_EPISO
 
 
 def write_decision(algo: str, agent: Path | str, model_sha256: str, episodes: int, scores: dict[float, dict],
-                   wall_s: float, selection: str = "branches") -> dict:
+                   wall_s: float, selection: str = "branches", observation: dict | None = None) -> dict:
     """Write ``agent``'s decision file for the candidates' validation ``scores`` (its threshold:
     ``best_threshold``), atomically; returns what it holds.  ``selection`` says how the statuses
-    were found: played ``branches``, or the recording's exact ``labels`` (``train.replay_selection``)."""
+    were found: played ``branches``, or the recording's exact ``labels`` (``train.replay_selection``).
+    ``observation``: the env arguments of what the agent sees (``{"observation": mode, "window":
+    samples}``, as it was trained and selected), which the harness plays it on
+    (``train.agent_policy.AgentPolicy.observation_kwargs``); None: the env's default."""
     best = best_threshold(scores)
     decision = {"algo": algo, "rule": RULES[algo], "threshold": best, "model_sha256": model_sha256,
                 "validation_episodes": episodes, "selection": selection,
+                "observation": observation or dict(DEFAULT_OBSERVATION),
                 "validation": scores[best], "argmax": {"threshold": ARGMAX[algo], **scores[ARGMAX[algo]]},
                 "candidates": {str(t): scores[t] for t in sorted(scores)}, "wall_s": wall_s}
     write_atomically(decision_path(agent), (json.dumps(decision, indent=1) + "\n").encode())

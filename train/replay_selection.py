@@ -80,6 +80,7 @@ class DecidedSelection:
         env_kwargs = env_kwargs or {}
         self.algo = algo
         self.observation, self.window = env_kwargs.get("observation", "features"), env_kwargs.get("window", 5)
+        self.observation_kwargs = {"observation": self.observation, "window": self.window}  # the decision file's
         self.episodes = load_validation(path, episodes, env_kwargs)
 
     def evaluate(self, model) -> dict:

@@ -364,7 +364,7 @@ def _callbacks(algo: str, settings: dict, out: Path, env_kwargs: dict, pool: Val
                 if selection is not None:
                     write_decision(algo, out / BEST_FILE, file_sha256(out / BEST_FILE), result["episodes"],
                                    {float(t): score for t, score in result["candidates"].items()},
-                                   result["selection_s"], selection="labels")
+                                   result["selection_s"], selection="labels", observation=selection.observation_kwargs)
             append_entry(out / LOG_FILE, entry)
 
     class Checkpointer(BaseCallback):
