@@ -281,7 +281,7 @@ def plot_frontier(frontiers: dict[str, dict], points: dict[str, tuple[float, flo
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     for k, (name, frontier) in enumerate(frontiers.items()):
-        xs, ys, _ = zip(*frontier["curve"])
+        xs, ys, _ = zip(*sorted(frontier["curve"], key=lambda point: point[2]))  # as the threshold rises
         ax.plot(xs, ys, color=f"C{k}", linewidth=1, marker="." if len(xs) < 20 else None, label=name)
         if frontier["chosen"] is not None:
             ax.plot(*frontier["chosen"], marker="*", markersize=12, color=f"C{k}", markeredgecolor="k",

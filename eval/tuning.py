@@ -47,7 +47,8 @@ def tune(out_dir: Path, workers: int = 2, suite: str = "validation") -> dict:
     from handover_gym.suites import load_suite
 
     names = [f"{family}@{value}" for family, values in CANDIDATES.items() for value in values]
-    summary = evaluate(load_suite(suite), names, out_dir, workers=workers)
+    # by replay: each episode recorded once, every candidate's release played (the full plays' records)
+    summary = evaluate(load_suite(suite), names, out_dir, workers=workers, play="replay")
     chosen = {}
     for family, values in CANDIDATES.items():
         best = max(values, key=lambda v: choice_key(summary[f"{family}@{v}"]))

@@ -2,12 +2,14 @@
 the scores and decisions are the per-step path's bit for bit (``train.batch_invariant``), and the
 harness's records by replay are the full play's."""
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
 
-from eval.harness import ReplayRunner, _EpisodeRunner, release_step
+from eval.harness import ReplayRunner, _EpisodeRunner, observation_kwargs, release_step
 from eval.policies import make_policy
 from handover_gym import replay
 from handover_gym.suites import load_suite
@@ -15,6 +17,16 @@ from test_replay import short_scenario
 from train.batch_invariant import linear
 
 STATELESS_AGENTS = ["ppo", "dqn", "classifier"]  # the shipped agents that act on the observation alone
+
+
+# the v2 agents trained on recordings (features): fixed agents for the tests of a mechanism
+REFERENCE_AGENTS = Path(__file__).resolve().parents[1] / "docs" / "comparison" / "replay" / "agents"
+
+
+def seen_by(policy, episode):
+    """The episode's observations as ``policy`` sees them (an agent's own mode and window)."""
+    seen = observation_kwargs(policy, {})
+    return episode.observations(seen["observation"], seen["window"])
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +62,8 @@ def torch_scores(policy, observations):
     """The same scores by the model's torch modules (a batch: within float rounding only)."""
     from train.classifier import stacked_frames
 
-    x = torch.from_numpy(stacked_frames(observations.astype(np.float32), policy.frames))
+    x = torch.from_numpy(observations.astype(np.float32) if policy.frames == 1
+                         else stacked_frames(observations.astype(np.float32), policy.frames))
     with torch.no_grad():
         if policy.name == "classifier":
             standardized = (x - torch.from_numpy(policy.mean)) / torch.from_numpy(policy.std)
@@ -60,8 +73,10 @@ def torch_scores(policy, observations):
             q = torch_policy.q_net(x)
         elif hasattr(torch_policy, "quantile_net"):
             q = torch_policy.quantile_net(x).mean(dim=1)
-        else:
+        elif hasattr(torch_policy, "action_logits"):  # the asymmetric critic's actor
             return torch.softmax(torch_policy.action_logits(x), 1)[:, 1].numpy()
+        else:
+            return torch_policy.get_distribution(x).distribution.probs[:, 1].numpy()
         return (q[:, 1] - q[:, 0]).numpy()
 
 
@@ -73,7 +88,7 @@ def test_batch_scores_and_decisions_equal_the_per_step_ones_bit_for_bit(recorded
     aside).  Kills: the per-step path through torch (or any BLAS product), a frame stack off by one,
     the classifier's confirmation miscounted, a layer or standardisation left out."""
     policy = make_policy(name)
-    observations = recorded.observations()[:recorded.steps]
+    observations = seen_by(policy, recorded)[:recorded.steps]
     batched = policy.probabilities(observations) if name == "classifier" else policy.release_scores(observations)
     assert np.array_equal(batched, per_step_scores(policy, observations))
     policy.reset()
@@ -150,9 +165,9 @@ def test_the_harness_by_replay_gives_the_full_play_records(recorded):
     """``release_step`` in one batched pass finds the per-step path's release, and the replay
     runner's records (every field but wall time) are ``play_episode``'s full plays, each agent
     releasing.  Kills: ``release_step`` reading the batch off by one observation or ignoring it."""
-    observations = recorded.observations()
     for name in STATELESS_AGENTS:
         policy = make_policy(name)
+        observations = seen_by(policy, recorded)
         assert policy.batchable
         assert release_step(policy, observations) == release_step(StepByStep(policy), observations) is not None
     scenario = load_suite("test")[0]
@@ -172,10 +187,11 @@ def test_an_agent_is_played_on_the_observation_its_decision_file_names(recorded,
     import json
     import shutil
 
-    from train.agent_policy import make_agent, shipped_path
+    from train.agent_policy import make_agent
 
-    shutil.copyfile(shipped_path("ppo"), tmp_path / "ppo.zip")
-    decision = json.loads(shipped_path("ppo").with_suffix(".decision.json").read_text())
+    reference = REFERENCE_AGENTS / "ppo.zip"  # an agent of the features whose release moves with the window
+    shutil.copyfile(reference, tmp_path / "ppo.zip")
+    decision = json.loads(reference.with_suffix(".decision.json").read_text())
     (tmp_path / "ppo.decision.json").write_text(json.dumps({**decision, "observation": {"observation": "features",
                                                                                         "window": 10}}))
     name = f"ppo:{tmp_path / 'ppo.zip'}"
@@ -187,7 +203,8 @@ def test_an_agent_is_played_on_the_observation_its_decision_file_names(recorded,
     assert {k: v for k, v in replayed.items() if k != "wall_s"} == {k: v for k, v in played.items() if k != "wall_s"}
     # the window matters to this agent: on the default window it releases elsewhere
     assert release_step(policy, recorded.observations("features", 10)) != release_step(policy, recorded.observations())
-    [default] = ReplayRunner({}, None, ["ppo"])((["ppo"], 0, scenario, 0))
+    default_name = f"ppo:{reference}"
+    [default] = ReplayRunner({}, None, [default_name])(([default_name], 0, scenario, 0))
     assert replayed["release_time_s"] != default["release_time_s"]
     (tmp_path / "ppo.decision.json").write_text(json.dumps({**decision, "observation": {"observation": "pixels",
                                                                                         "window": 10}}))
@@ -223,7 +240,7 @@ def test_recurrent_ppo_steps_its_lstm_as_sb3_does_within_float_rounding(recorded
     arithmetic) against SB3's torch modules (float32) stepped over a recorded episode: pi(release)
     within 1e-6, and the same decisions at the shipped threshold.  Kills: a gate order other than
     torch's (i, f, g, o), the cell state not carried, the features not standardised."""
-    policy = make_policy("recurrent-ppo")
+    policy = make_policy(f"recurrent-ppo:{REFERENCE_AGENTS / 'recurrent-ppo.zip'}")
     observations = recorded.observations()[:recorded.steps]
     mine = per_step_scores(policy, observations)
     torch_policy = policy.model.policy

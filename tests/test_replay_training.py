@@ -329,7 +329,7 @@ def test_the_driver_trains_the_replay_configs_and_ablates_their_items(tmp_path):
                        "frame-stack-16": ({"frame_stack": 16}, {}),
                        "forces-history-25": ({"env_kwargs": {**env_kwargs, "observation": "forces", "window": 25},
                                               "frame_stack": 1}, {"asymmetric_critic": False}),
-                       "raw-electrodes-20": ({"env_kwargs": {**env_kwargs, "observation": "raw", "window": 20},
+                       "raw-electrodes-5": ({"env_kwargs": {**env_kwargs, "observation": "raw", "window": 5},
                                               "frame_stack": 1}, {"asymmetric_critic": False}),
                        "small-batches": ({"batch_size": 512, "n_epochs": 10}, {})}  # no-shaping: PPO's full config
     configs = ablation_configs("dqn", tmp_path / "dqn", "replay")

@@ -11,7 +11,9 @@ from train.agent_policy import AGENTS, load_model, make_agent
 from train.classifier import ClassifierPolicy
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED_DIRS = (ROOT / "train" / "agents", ROOT / "docs" / "comparison" / "replay" / "agents")
+# the shipped agents; the v2 agents trained on recordings, and the v2 classifier, kept as the comparison's references
+SHIPPED_DIRS = (ROOT / "train" / "agents", ROOT / "docs" / "comparison" / "replay" / "agents",
+                ROOT / "docs" / "comparison" / "v2")
 MANIFEST = "SHA256SUMS"
 
 
@@ -71,4 +73,4 @@ def test_every_shipped_agent_loads_by_name(name):
 
 
 def test_the_shipped_agents_are_the_ones_the_docs_name():
-    assert SHIPPED_NAMES == ["ppo", "dqn", "recurrent-ppo", "classifier"]
+    assert SHIPPED_NAMES == ["ppo", "dqn", "qr-dqn", "recurrent-ppo", "classifier"]

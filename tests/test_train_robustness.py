@@ -241,8 +241,9 @@ def test_a_second_train_into_a_busy_out_exits_2_naming_the_holder(tmp_path, caps
 class _OtherEnv(gym.Env):
     """An env of another observation shape or another action space than the handover env's."""
 
-    def __init__(self, width: int = 40, actions: int = 2):
-        self.observation_space = gym.spaces.Box(-1.0, 1.0, (width,), np.float32)
+    def __init__(self, width: int | tuple = 40, actions: int = 2):
+        shape = (width,) if isinstance(width, int) else width
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, shape, np.float32)
         self.action_space = gym.spaces.Discrete(actions)
 
     def reset(self, seed=None, options=None):
@@ -261,6 +262,21 @@ def test_a_model_of_another_observation_shape_is_refused_at_load_before_run_json
     one_line_error(capsys, ["eval", "--suite", "paper", "--policy", f"ppo:{tmp_path / 'other.zip'}",
                             "--out", str(tmp_path / "eval")])
     assert not (tmp_path / "eval" / "run.json").exists()
+
+
+def test_a_window_modes_model_loads_and_another_window_shape_is_refused(tmp_path):
+    """A model of the raw electrodes' window (5, 3, 20) loads (its decision file says what it
+    sees); a (5, 3, 19) or (5, 17) window is no observation of the env's and is refused."""
+    from stable_baselines3 import PPO
+
+    from train.agent_policy import load_model
+
+    PPO("MlpPolicy", _OtherEnv((5, 3, 20)), n_steps=8, batch_size=8, device="cpu").save(tmp_path / "raw.zip")
+    assert load_model("ppo", tmp_path / "raw.zip").observation_space.shape == (5, 3, 20)
+    for shape in ((5, 3, 19), (5, 17)):
+        PPO("MlpPolicy", _OtherEnv(shape), n_steps=8, batch_size=8, device="cpu").save(tmp_path / "bad.zip")
+        with pytest.raises(ValueError, match=r"bad.zip: observation shape .*or a window mode's"):
+            load_model("ppo", tmp_path / "bad.zip")
 
 
 def test_a_model_of_another_action_space_is_refused_at_load(tmp_path):

@@ -6,7 +6,7 @@
     handover campaign report --out runs/i19 --reference gmm-bayes=0.40 --reference never=0.27 ...
     handover campaign ablation --algo dqn --seed 0 --steps 500000 --out runs/i19-ablation --background
     handover campaign ablation --configs replay --algo ppo --seed 0 --steps 1000000 --out runs/replay-ablation \
-        --variants no-asymmetric-critic,window-10,window-25,frame-stack-16,forces-history-25,raw-electrodes-20,small-batches
+        --variants no-asymmetric-critic,window-10,window-25,frame-stack-16,forces-history-25,raw-electrodes-5,small-batches
     handover campaign train --configs replay --algos ppo,dqn,qr-dqn,recurrent-ppo --seeds 0,1,2,3,4 \
         --steps 1000000 --out runs/replay --background     # on recordings (train/configs/replay/)
 
@@ -153,7 +153,7 @@ REPLAY_ABLATIONS = {"full": None, "no-shaping": _setting("replay_shaping", "none
                     "window-10": _sees(window=10), "window-25": _sees(window=25),
                     "frame-stack-16": _sees(frame_stack=16),
                     "forces-history-25": _sees(observation="forces", window=25, frame_stack=1),
-                    "raw-electrodes-20": _sees(observation="raw", window=20, frame_stack=1),
+                    "raw-electrodes-5": _sees(observation="raw", window=5, frame_stack=1),  # 20 samples: 15 GB of inputs
                     "small-batches": _small_batches}
 CONFIG_SETS = {"real": (CONFIGS, ABLATIONS), "replay": (REPLAY_CONFIGS, REPLAY_ABLATIONS)}
 
