@@ -279,7 +279,7 @@ def plot_frontier(frontiers: dict[str, dict], points: dict[str, tuple[float, flo
     """Success against median latency: each policy's rules as a curve, the one the declared
     objective chose as a star on it, each policy without a swept parameter as a point."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = plt.subplots(figsize=(9.0, 4.8))
     for k, (name, frontier) in enumerate(frontiers.items()):
         xs, ys, _ = zip(*sorted(frontier["curve"], key=lambda point: point[2]))  # as the threshold rises
         ax.plot(xs, ys, color=f"C{k}", linewidth=1, marker="." if len(xs) < 20 else None, label=name)
@@ -293,7 +293,7 @@ def plot_frontier(frontiers: dict[str, dict], points: dict[str, tuple[float, flo
             label="the objective's choice")
     ax.set_xlabel("median handover latency (s)")
     ax.set_ylabel("success (%)")
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))  # beside the curves, not over them
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out_png, dpi=120)

@@ -58,6 +58,7 @@ def test_the_warning_is_silenced_only_where_it_is_false(tmp_path):
     """A file whose saved buffer kwargs do not set up the model's n_steps keeps SB3's warning."""
     import zipfile
 
+    from stable_baselines3.common.buffers import NStepReplayBuffer
     from stable_baselines3.common.save_util import data_to_json, json_to_data
 
     path = tmp_path / "one_step_buffer.zip"
@@ -67,6 +68,7 @@ def test_the_warning_is_silenced_only_where_it_is_false(tmp_path):
             if item.filename == "data":
                 data = json_to_data(payload.decode())
                 data["replay_buffer_kwargs"] = {"n_steps": 1, "gamma": 1.0}
+                data["replay_buffer_class"] = NStepReplayBuffer  # as files written before save_exclusions hold it
                 payload = data_to_json(data).encode()
             dst.writestr(item, payload)
     with pytest.warns(UserWarning, match="is ignored because a custom"):

@@ -108,15 +108,15 @@ def test_scores_in_one_batch_equal_the_policys_one_observation_at_a_time(dataset
     """``score_traces`` (frame stacks built for every step at once; the LSTM stepped over all
     episodes in lockstep) against ``AgentPolicy.release_score``, the shipped agents, bit for bit
     (``train.batch_invariant``: a row's bits do not depend on the others, RecurrentPPO's LSTM too)."""
-    from train.agent_policy import AgentPolicy, load_model, shipped_path
-    from train.classifier import score_trace
+    from train.agent_policy import make_agent
     from train.replay_selection import score_traces
 
-    model = load_model(name, shipped_path(name))
-    policy = AgentPolicy(model, name)
-    batched = score_traces(model, name, dataset.episodes)
+    policy = make_agent(name)
+    seen = (policy.observation_kwargs["observation"], policy.observation_kwargs["window"])  # as it was trained
+    batched = score_traces(policy.model, name, dataset.episodes, *seen)
     for episode, trace in zip(dataset.episodes, batched):
-        one_by_one = score_trace(episode, policy.reset, policy.release_score)
+        policy.reset()
+        one_by_one = np.array([policy.release_score(o) for o in episode.observations(*seen)[:episode.steps]])
         assert np.array_equal(trace, one_by_one)
 
 

@@ -28,8 +28,8 @@ def test_tuning_reads_validation_only_and_keeps_the_candidate_of_the_best_object
 
     monkeypatch.setattr(handover_gym.suites, "load_suite", load_suite)
 
-    def evaluate(scenarios, names, out_dir, workers):
-        evaluated.append(scenarios)
+    def evaluate(scenarios, names, out_dir, workers, play):
+        evaluated.append((scenarios, play))
         summary = {}
         for family, values in CANDIDATES.items():
             for i, value in enumerate(values):
@@ -41,7 +41,7 @@ def test_tuning_reads_validation_only_and_keeps_the_candidate_of_the_best_object
 
     monkeypatch.setattr(eval.harness, "evaluate", evaluate)
     result = tune(tmp_path)
-    assert loaded == ["validation"] and evaluated == [["validation-scenarios"]]
+    assert loaded == ["validation"] and evaluated == [(["validation-scenarios"], "replay")]  # by replay
     for family, values in CANDIDATES.items():
         assert result["chosen"][family] == {"value": values[1], "objective": 0.6, "success_rate": pytest.approx(0.8)}
 

@@ -1,14 +1,13 @@
-"""Each shipped agent played in full on the selection data, against the figures its decision recorded.
+"""Each shipped agent played in full on ``validation``, against its replay figures from the recording's labels.
 
-    .venv/bin/python tools/full_play_check.py --out results/full-play-check [--workers 2]
+    .venv/bin/python tools/full_play_check.py --recording recordings/validation-v3.h5 --out results/full-play-check
 
 A shipped agent's rule was chosen from labels (``train.replay_selection``, ``train.classifier``):
-its decision file holds the validation figures (``handover_gym.objective.rule_figures``) the labels
-of the recorded ``validation`` and ``validation-gentle`` episodes gave.  This plays every episode of
-both suites anew with each agent (``handover eval --full-play``: no recording, no label, no
-snapshot) and computes the same figures from the played outcomes.  Prints one JSON object: per
-agent the recorded figures, the played ones, and whether they are equal (every rate, count, the
-objective and both latencies exactly).
+its outcome on each recorded ``validation`` episode is the exact label at its release step
+(``eval.labelled``).  This plays every episode of the suite anew with each agent (``handover eval
+--full-play``: no recording, no label, no snapshot) and compares episode by episode: status and
+latency.  Prints one JSON object: per agent the figures of both (``rule_figures``), the episodes
+that differ (none expected), and whether they are equal.
 """
 
 from __future__ import annotations
@@ -17,38 +16,34 @@ import argparse
 import json
 from pathlib import Path
 
-from eval.compare import FRONTIER_SUITES, read_records
+from eval.compare import read_records
 from eval.harness import evaluate
+from eval.labelled import labelled_records
 from handover_gym.objective import rule_figures
+from handover_gym.replay import recording_file
 from handover_gym.suites import load_suite
-from train.agent_policy import AGENTS, SB3_ALGOS, read_decision, shipped_path
-
-
-def recorded_figures(name: str) -> dict:
-    """The validation figures the agent's decision recorded for its chosen rule."""
-    path = shipped_path(name)
-    if name in SB3_ALGOS:
-        return read_decision(path, name)["validation"]
-    meta = json.loads(path.with_suffix(".json").read_text())
-    return meta["validation"][f"{meta['threshold']}x{meta['confirm']}"]
+from train.agent_policy import AGENTS, shipped_path
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--recording", type=Path, required=True, help="a labelled recording of validation")
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     agents = [name for name in AGENTS if shipped_path(name).exists()]
-    outcomes = {name: [] for name in agents}
-    for suite in FRONTIER_SUITES:
-        evaluate(load_suite(suite), agents, args.out / suite, workers=args.workers, play="full")
-        for record in sorted(read_records(args.out / suite), key=lambda r: r["index"]):
-            outcomes[record["policy"]].append((record["status"], record["latency_s"]))
+    episodes = recording_file.load(args.recording).episodes
+    evaluate(load_suite("validation")[:len(episodes)], agents, args.out, workers=args.workers, play="full")
+    played = {}
+    for record in read_records(args.out):
+        played.setdefault(record["policy"], {})[record["index"]] = (record["status"], record["latency_s"])
     result = {}
     for name in agents:
-        recorded, played = recorded_figures(name), rule_figures(outcomes[name])
-        result[name] = {"episodes": len(outcomes[name]), "equal": recorded == played,
-                        "recorded": recorded, "played": played}
+        replayed = {r["index"]: (r["status"], r["latency_s"]) for r in labelled_records(episodes, name)}
+        differ = sorted(i for i in replayed if replayed[i] != played[name].get(i))
+        result[name] = {"episodes": len(replayed), "equal": not differ and len(played[name]) == len(replayed),
+                        "differ": differ, "replay": rule_figures([replayed[i] for i in sorted(replayed)]),
+                        "full_play": rule_figures([played[name][i] for i in sorted(played[name])])}
     print(json.dumps(result, indent=1))
     return 0 if all(r["equal"] for r in result.values()) else 1
 

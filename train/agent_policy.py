@@ -374,8 +374,9 @@ def make_agent(name: str):
 
         policy = ClassifierPolicy.load(file)
     else:
+        model = load_model(base, file)  # a zip of another algorithm is refused naming the zip, before its decision
         decision = read_decision(file, base)
-        policy = AgentPolicy(load_model(base, file), name, None if decision is None else float(decision["threshold"]),
+        policy = AgentPolicy(model, name, None if decision is None else float(decision["threshold"]),
                              None if decision is None else decision.get("observation", DEFAULT_OBSERVATION))
     policy.name = name
     return policy
