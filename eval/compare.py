@@ -241,10 +241,8 @@ FRONTIER_SUITES = ("validation", "validation-gentle")  # the selection data: wha
 def _frontier_point(figures: dict) -> tuple[float, float] | None:
     """(median latency s, success %) of a rule's figures (``rule_figures``' or the harness's
     summary's), None for a rule without a handover."""
-    if "success_rate" in figures:  # rule_figures'
-        latency, success = figures["latency_median_s"], figures["success_rate"]
-    else:  # the harness's summary
-        latency, success = figures["latency_median_s"], success_count(figures) / figures["episodes"]
+    latency = figures["latency_median_s"]  # both give it by this name; success differs
+    success = figures["success_rate"] if "success_rate" in figures else success_count(figures) / figures["episodes"]
     return None if latency is None else (float(latency), 100 * float(success))
 
 
