@@ -17,7 +17,7 @@ from handover_gym.biotac import BioTacParams
 from handover_gym.cache import OBJECTS_KEPT, LruCache
 from handover_gym.grasp import GraspBank
 from handover_gym.objects import ObjectSpec
-from handover_gym.observations import DEFAULT_WINDOW, ObservationBuilder, observation_shape
+from handover_gym.observations import DEFAULT_WINDOW, RAW_MODES, ObservationBuilder, observation_shape
 from handover_gym.outcome import FORCE_LIMIT_N, OutcomeTracker
 from handover_gym.scenarios import NOISE_SCALE_RANGE, PATIENCE_S, SamplerRanges, Scenario, check_number, sample
 from handover_gym.sensing import FORCE_SOURCES, BioTacForceSource, make_force_source
@@ -228,8 +228,8 @@ class ShadowHandoverEnv(gym.Env):
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         if force_source not in FORCE_SOURCES:
             raise ValueError(f"force_source must be one of {FORCE_SOURCES}, got {force_source!r}")
-        if observation == "raw" and force_source != "biotac":
-            raise ValueError("observation 'raw' needs force_source 'biotac' (the oracle has no electrodes)")
+        if observation in RAW_MODES and force_source != "biotac":
+            raise ValueError(f"observation {observation!r} needs force_source 'biotac' (the oracle has no electrodes)")
         modes = type(self).metadata["render_modes"]
         if render_mode is not None and render_mode not in modes:
             raise ValueError(f"render_mode must be one of {modes} or None, got {render_mode!r}")
@@ -458,7 +458,7 @@ class ShadowHandoverEnv(gym.Env):
         raw = None
         if isinstance(source, BioTacForceSource):
             forces_E = -source.last_force_E
-            if self.observation_mode == "raw":
+            if self.observation_mode in RAW_MODES:
                 pdc_delta, electrode_delta = source.sensors.tared(source.last_reading)
                 raw = np.concatenate([pdc_delta[:, None], electrode_delta], axis=1)
         else:

@@ -11,6 +11,11 @@ Three modes, all float32, forces scaled by ``FORCE_SCALE_N`` (so a grasp force o
 - ``forces`` (window, 18): ᴮf and ᴱf of the last ``window`` samples, oldest first.
 - ``raw`` (window, 3, 20): tared PDC and 19 electrode changes per finger (counts / 1000) of the last
   ``window`` samples; needs the ``biotac`` force source.
+- ``raw_changes`` (6, 3, 20): the newest ``raw`` sample, then its change over the last 1/16, 1/8,
+  1/4, 1/2 and the whole of the window (``change_lags``: 5, 10, 20, 40 and 80 samples, 50-800 ms,
+  for a window of 81); the evidence of a pull that builds over longer than the paper's 50 ms
+  without feeding the policy the window's every sample (docs/policies.md, "Changes over longer
+  windows"); the window must hold at least 17 samples; needs the ``biotac`` force source.
 
 The default window is 5 samples: the paper's Δt = 0.05 s (Sec. II-C-1) at the BioTac's 100 Hz.
 
@@ -28,11 +33,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-OBSERVATION_MODES = ("features", "forces", "raw")
+OBSERVATION_MODES = ("features", "forces", "raw", "raw_changes")
+RAW_MODES = ("raw", "raw_changes")  # the modes that read the electrodes (the biotac force source only)
 FORCE_SCALE_N = 5.0
 COUNT_SCALE = 1000.0
 FEATURES_DIM = 31
 DEFAULT_WINDOW = 5  # paper Sec. II-C-1: Δt = 0.05 s, at 100 Hz
+DEFAULT_OBSERVATION = {"observation": "features", "window": DEFAULT_WINDOW}  # what a policy sees unless its file names more
 # Our choice: 10 s at 100 Hz, the longest event a scenario may hold (scenarios.EVENT_DURATION_RANGE_S),
 # so a window can see any event whole; a longer one adds only older history and costs time in every
 # step (measured: docs/performance.md, "Costs quoted in the code, measured").
@@ -55,7 +62,30 @@ def observation_shape(mode: str, window: int) -> tuple[int, ...]:
         return (window, 18)
     if mode == "raw":
         return (window, 3, 20)
+    if mode == "raw_changes":
+        return (1 + len(change_lags(window)), 3, 20)
     raise ValueError(f"observation must be one of {OBSERVATION_MODES}, got {mode!r}")
+
+
+CHANGE_FRACTIONS = (1 / 16, 1 / 8, 1 / 4, 1 / 2, 1)  # of the window's span, the ``raw_changes`` lags
+MIN_CHANGES_WINDOW = 17  # the shortest window whose lags are distinct: 1, 2, 4, 8, 16 samples
+
+
+def change_lags(window: int) -> tuple[int, ...]:
+    """The lags (samples) of ``raw_changes``: ``CHANGE_FRACTIONS`` of the window's span (window - 1),
+    rounded; a window shorter than ``MIN_CHANGES_WINDOW`` is a ValueError naming it."""
+    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or not MIN_CHANGES_WINDOW <= window <= MAX_WINDOW:
+        raise ValueError(f"window must be an integer in [{MIN_CHANGES_WINDOW}, {MAX_WINDOW}] samples with observation "
+                         f"'raw_changes' (its lags are 1/16 ... 1 of the window's span), got {window!r}")
+    return tuple(int(round((int(window) - 1) * fraction)) for fraction in CHANGE_FRACTIONS)
+
+
+def raw_changes(scaled_rows: np.ndarray, lags: tuple[int, ...]) -> np.ndarray:
+    """The ``raw_changes`` observation of the window's scaled (float32) raw rows, oldest first:
+    the newest row, then the newest minus the row ``lag`` samples before it, for each lag (float32
+    arithmetic, so that the replay rebuilds it bit for bit from the recorded rows)."""
+    newest = scaled_rows[-1]
+    return np.stack([newest] + [newest - scaled_rows[-1 - lag] for lag in lags])
 
 
 @numba.njit(cache=True)
@@ -107,6 +137,7 @@ class ObservationBuilder:
         if not isinstance(window, (int, np.integer)) or not 2 <= window <= MAX_WINDOW:
             raise ValueError(f"window must be an integer in [2, {MAX_WINDOW}] samples, got {window!r}")
         self.mode, self.window = mode, int(window)
+        self.lags = change_lags(self.window) if mode == "raw_changes" else ()
         self.forces_window = np.zeros((self.window, 18))  # per sample: ᴮf (9), ᴱf (9)
         self.raw_window = np.zeros((self.window, 3, 20))
         self.reference_E = np.zeros((3, 3))  # ᴱf̄: the settled grasp's reading
@@ -129,6 +160,8 @@ class ObservationBuilder:
             return (self.forces_window / FORCE_SCALE_N).astype(np.float32)
         if self.mode == "raw":
             return (self.raw_window / COUNT_SCALE).astype(np.float32)
+        if self.mode == "raw_changes":
+            return raw_changes((self.raw_window / COUNT_SCALE).astype(np.float32), self.lags)
         features = np.empty(FEATURES_DIM, dtype=np.float32)
         _features_kernel(self.forces_window, self.reference_E.ravel(), FORCE_SCALE_N, features)
         return features

@@ -62,8 +62,8 @@ def torch_scores(policy, observations):
     """The same scores by the model's torch modules (a batch: within float rounding only)."""
     from train.classifier import stacked_frames
 
-    x = torch.from_numpy(observations.astype(np.float32) if policy.frames == 1
-                         else stacked_frames(observations.astype(np.float32), policy.frames))
+    rows = observations.astype(np.float32).reshape(len(observations), -1)  # a window mode's observation, flattened
+    x = torch.from_numpy(rows if policy.frames == 1 else stacked_frames(rows, policy.frames))
     with torch.no_grad():
         if policy.name == "classifier":
             standardized = (x - torch.from_numpy(policy.mean)) / torch.from_numpy(policy.std)

@@ -73,6 +73,24 @@ def test_observation_modes(mode, shape):
     assert np.isfinite(obs).all() and np.abs(obs).max() > 0
 
 
+def test_raw_changes_are_the_newest_raw_sample_and_its_changes_over_the_window():
+    """``raw_changes`` with a window of 81: the ``raw`` observation's newest row, then that row
+    minus the rows 5, 10, 20, 40 and 80 samples older, at every step (the window's first fill
+    included)."""
+    changes_env = gym.make(ENV_ID, observation="raw_changes", window=81)
+    raw_env = gym.make(ENV_ID, observation="raw", window=81)
+    assert changes_env.observation_space.shape == (6, 3, 20)
+    changes, _ = changes_env.reset(seed=3)
+    raw, _ = raw_env.reset(seed=3)
+    for _ in range(120):
+        assert np.array_equal(changes[0], raw[-1])
+        for row, lag in enumerate((5, 10, 20, 40, 80), start=1):
+            assert np.array_equal(changes[row], raw[-1] - raw[-1 - lag])
+        changes, *_ = changes_env.step(0)
+        raw, *_ = raw_env.step(0)
+    assert np.abs(changes[1:]).max() > 0  # the electrodes moved within the window
+
+
 def test_ground_truth_is_in_info_not_in_the_observation(env):
     """The observation's forces are the BioTac estimate, not the true contact forces (which differ
     from it by the estimator's error); the perturbation in progress is in ``info`` only."""
@@ -210,7 +228,9 @@ def test_bad_scenario_is_rejected_naming_the_key(env, scenario, key):
 @pytest.mark.parametrize("kwargs, key", [({"observation": "pixels"}, "observation"), ({"controller": "pid"}, "controller"),
                                          ({"force_source": "camera"}, "force_source"), ({"window": 1}, "window"),
                                          ({"reward": {"bonus": 1}}, "bonus"), ({"noise_scale": -1}, "noise_scale"),
-                                         ({"observation": "raw", "force_source": "oracle"}, "raw")])
+                                         ({"observation": "raw", "force_source": "oracle"}, "raw"),
+                                         ({"observation": "raw_changes", "force_source": "oracle"}, "raw_changes"),
+                                         ({"observation": "raw_changes", "window": 16}, "window")])
 def test_bad_kwargs_are_rejected_naming_the_key(kwargs, key):
     with pytest.raises(ValueError, match=key):
         gym.make(ENV_ID, **kwargs)

@@ -120,6 +120,39 @@ def test_a_recording_of_a_changed_world_is_refused_in_one_line_naming_both(recor
     recording_file.load(recorded_file)  # the world restored: read again
 
 
+def test_a_recording_of_an_earlier_world_is_read_only_where_this_world_names_it(copy, monkeypatch):
+    """A recording whose world differs is refused, unless ``READS_RECORDINGS_OF`` holds exactly
+    the pair (its world, this code's world); a pair naming another current world does not open it."""
+    stored = "ab" * 32
+    with h5py.File(copy, "r+") as f:
+        current = recording_file.world_fingerprint(json.loads(f.attrs["env_kwargs"])).sha256
+        f.attrs["fingerprint"] = stored
+    with pytest.raises(RecordingError, match="record it anew"):
+        recording_file.load(copy)
+    monkeypatch.setattr(fingerprint, "READS_RECORDINGS_OF", {(stored, "cd" * 32): "another world"})
+    with pytest.raises(RecordingError, match="record it anew"):
+        recording_file.load(copy)
+    monkeypatch.setattr(fingerprint, "READS_RECORDINGS_OF", {(stored, current): "checked"})
+    assert recording_file.load(copy).episodes
+
+
+def test_an_interface_constant_leaves_the_world_as_it_was(monkeypatch):
+    """The observation interface's names are out of the hash; a world constant beside them is in it."""
+    from handover_gym import observations
+
+    before = fingerprint.world_constants()
+    try:
+        monkeypatch.setattr(observations, "OBSERVATION_MODES", observations.OBSERVATION_MODES + ("pixels",))
+        fingerprint.world_constants.cache_clear()
+        assert fingerprint.world_constants() == before
+        monkeypatch.setattr(observations, "COUNT_SCALE", observations.COUNT_SCALE * 2)
+        fingerprint.world_constants.cache_clear()
+        assert fingerprint.world_constants() != before
+    finally:
+        monkeypatch.undo()
+        fingerprint.world_constants.cache_clear()
+
+
 def test_a_recording_of_another_code_version_is_refused(copy):
     with h5py.File(copy, "r+") as f:
         f.attrs["code_version"] = "0.0.9"

@@ -98,16 +98,16 @@ def recorded():
     return env, episodes
 
 
-@pytest.mark.parametrize("mode", ["features", "forces", "raw"])
-def test_recorded_observations_equal_the_envs_in_every_mode(recorded, mode):
+@pytest.mark.parametrize("mode, window", [("features", 7), ("forces", 7), ("raw", 7), ("raw_changes", 17)])
+def test_recorded_observations_equal_the_envs_in_every_mode(recorded, mode, window):
     _, episodes = recorded
     episode = episodes[0]
-    env = ShadowHandoverEnv(observation=mode, window=7, patience_s=PATIENCE_S)
+    env = ShadowHandoverEnv(observation=mode, window=window, patience_s=PATIENCE_S)
     observation, _ = env.reset(seed=episode.seed, options={"scenario": episode.scenario})
     observations = [observation]
     for _ in range(episode.steps):
         observations.append(env.step(0)[0])
-    assert np.array_equal(np.array(observations), episode.observations(mode, 7))
+    assert np.array_equal(np.array(observations), episode.observations(mode, window))
 
 
 def test_labels_equal_full_plays_at_every_step_of_a_slice(recorded):

@@ -265,6 +265,41 @@ def test_the_classifier_learns_from_the_same_recordings_with_the_exact_labels(da
     assert (loaded.threshold, loaded.confirm) == (result["threshold"], result["confirm"])
 
 
+def test_a_classifier_of_raw_changes_reads_that_observation_in_the_env_and_in_the_recording(dataset, validation, tmp_path):
+    """Trained on ``raw_changes`` (window 17) of the recordings, its file names the observation;
+    loaded, the harness gives it that observation (``observation_kwargs``), and its one-at-a-time
+    probabilities on the env's observations are its batched ones on the recording's; a file whose
+    inputs do not fit its observation is refused naming ``inputs``."""
+    import json
+
+    from eval.harness import observation_kwargs
+    from handover_gym.env import ShadowHandoverEnv
+    from train.classifier import ClassifierPolicy, train_classifier
+
+    seen = {"observation": "raw_changes", "window": 17}
+    recording_file.save(dataset, tmp_path / "train.h5")
+    result = train_classifier(tmp_path / "clf", episodes=5, validation_episodes=2, dataset=[tmp_path / "train.h5"],
+                              validation_dataset=validation,
+                              observation=seen, hidden=16, epochs=2, batch_size=256)
+    assert result["samples"] == sum(e.steps for e in dataset.episodes)
+    loaded = ClassifierPolicy.load(tmp_path / "clf" / "classifier.pt")
+    assert observation_kwargs(loaded, {}) == seen and loaded.mean.shape == (6 * 3 * 20,)
+    episode = dataset.episodes[0]
+    env = ShadowHandoverEnv(**dataset.env_kwargs, **seen)
+    observation, _ = env.reset(seed=episode.seed, options={"scenario": episode.scenario})
+    loaded.reset()
+    one_at_a_time = []
+    for _ in range(episode.steps):
+        one_at_a_time.append(loaded.probability(observation))
+        observation = env.step(0)[0]
+    assert np.array_equal(one_at_a_time, loaded.probabilities(episode.observations("raw_changes", 17)[:episode.steps]))
+    meta_path = tmp_path / "clf" / "classifier.json"
+    meta = json.loads(meta_path.read_text())
+    meta_path.write_text(json.dumps({**meta, "observation": {"observation": "raw", "window": 17}}))
+    with pytest.raises(ValueError, match="inputs"):
+        ClassifierPolicy.load(tmp_path / "clf" / "classifier.pt")
+
+
 def test_scoring_on_labels_gives_the_harness_records_by_replay(validation, tmp_path):
     """``eval.labelled``'s status and latency per (policy, episode) are those of the harness,
     which plays each release from the recording's snapshots."""

@@ -11,9 +11,10 @@ from train.agent_policy import AGENTS, load_model, make_agent
 from train.classifier import ClassifierPolicy
 
 ROOT = Path(__file__).resolve().parents[1]
-# the shipped agents; the v2 agents trained on recordings, and the v2 classifier, kept as the comparison's references
+# the shipped agents; the v2 agents trained on recordings, the v2 classifier and v3's classifier of the
+# features, kept as the comparison's references
 SHIPPED_DIRS = (ROOT / "train" / "agents", ROOT / "docs" / "comparison" / "replay" / "agents",
-                ROOT / "docs" / "comparison" / "v2")
+                ROOT / "docs" / "comparison" / "v2", ROOT / "docs" / "comparison" / "v3" / "agents")
 MANIFEST = "SHA256SUMS"
 
 

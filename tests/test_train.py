@@ -253,7 +253,7 @@ def test_classifier_rule_selection_by_replay_equals_playing_each_rule():
     scores = select_rule(policy, 4, thresholds=(0.9, 0.999), confirms=(1, 5, 8))
     for threshold, confirm in rules:
         policy.threshold, policy.confirm = threshold, confirm
-        played = evaluate_on_validation(policy.reset, policy.act, 4, play_mode="full")
+        played = evaluate_on_validation(policy.reset, policy.act, 4, policy.observation_kwargs, play_mode="full")
         assert scores[threshold, confirm]["statuses"] == played["statuses"], (threshold, confirm)
         assert scores[threshold, confirm]["success_rate"] == played["success_rate"]
         assert scores[threshold, confirm]["objective"] == played["objective"]  # the latencies too
@@ -476,7 +476,10 @@ def test_classifier_reset_forgets_the_last_episodes_frames_and_count():
     """After ``reset`` the policy acts on a new episode exactly as a fresh one does: its frame stack
     is empty again (zeros before the episode's start) and no sample is counted above the threshold."""
     first, second = episode_observations(40, seed=3), episode_observations(10, seed=4)
-    used, fresh = make_agent("classifier"), make_agent("classifier")
+    # a classifier of 4 stacked features frames (v3's reference; the shipped one reads one raw_changes frame)
+    stacked = f"classifier:{Path(__file__).resolve().parents[1] / 'docs/comparison/v3/agents/classifier.pt'}"
+    used, fresh = make_agent(stacked), make_agent(stacked)
+    assert used.frames == 4
     used.threshold = fresh.threshold = 0.0  # every sample above it: the count runs through the episode
     used.confirm = fresh.confirm = 20
     used.reset()

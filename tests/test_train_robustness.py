@@ -311,10 +311,15 @@ def _classifier_copy(tmp_path: Path, **meta_changes) -> Path:
 
 
 @pytest.mark.parametrize("damage, message", [
-    (lambda pt: _classifier_copy(pt.parent, inputs=31), "inputs must be frames x 31 = 124"),
+    (lambda pt: _classifier_copy(pt.parent, inputs=31), "inputs must be frames x 360 = 360"),
     (lambda pt: _classifier_copy(pt.parent, frames=0), "frames must be an integer >= 1"),
+    (lambda pt: _classifier_copy(pt.parent, frames=2), "frames must be 1 with observation 'raw_changes'"),
+    (lambda pt: _classifier_copy(pt.parent, observation={"observation": "pixels", "window": 81}),
+     "observation must be"),
+    (lambda pt: _classifier_copy(pt.parent, observation={"observation": "raw_changes", "window": 5}),
+     r"window must be an integer in \[17"),
     (lambda pt: _classifier_copy(pt.parent, threshold=1.5), r"threshold must be a number in \[0, 1\)"),
-    (lambda pt: _classifier_copy(pt.parent, mean=[0.0] * 3), "mean must be a list of 124 numbers"),
+    (lambda pt: _classifier_copy(pt.parent, mean=[0.0] * 3), "mean must be a list of 360 numbers"),
     (lambda pt: pt.write_bytes(pt.read_bytes()[:1000]), "classifier.pt: not the state dict"),
     (lambda pt: pt.with_suffix(".json").write_text('{"inputs": 124,'), "classifier.json: not readable JSON"),
     (lambda pt: pt.with_suffix(".json").write_text("[1, 2]"), "classifier.json: must hold a JSON object"),

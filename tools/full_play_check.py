@@ -30,8 +30,12 @@ def main() -> int:
     parser.add_argument("--recording", type=Path, required=True, help="a labelled recording of validation")
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--agents", default=None, help="comma-separated shipped agents to check (default: every one)")
     args = parser.parse_args()
-    agents = [name for name in AGENTS if shipped_path(name).exists()]
+    shipped = [name for name in AGENTS if shipped_path(name).exists()]
+    agents = shipped if args.agents is None else args.agents.split(",")
+    if not set(agents) <= set(shipped):
+        raise SystemExit(f"--agents: each must be one of the shipped agents {shipped}, got {args.agents!r}")
     episodes = recording_file.load(args.recording).episodes
     evaluate(load_suite("validation")[:len(episodes)], agents, args.out, workers=args.workers, play="full")
     played = {}

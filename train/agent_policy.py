@@ -31,14 +31,13 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from handover_gym.observations import DEFAULT_WINDOW, FEATURES_DIM, MAX_WINDOW, OBSERVATION_MODES, observation_shape
+from handover_gym.observations import (DEFAULT_OBSERVATION, FEATURES_DIM, MAX_WINDOW, MIN_CHANGES_WINDOW,
+                                       OBSERVATION_MODES, observation_shape)
 from handover_gym.run_files import file_sha256
 from train.batch_invariant import Network, group_means, lstm_of, network_of
 from train.classifier import stacked_frames
 
 AGENTS = ("ppo", "dqn", "qr-dqn", "recurrent-ppo", "classifier")
-# what an agent sees unless its decision file says otherwise (files written before it said): the env's default
-DEFAULT_OBSERVATION = {"observation": "features", "window": DEFAULT_WINDOW}
 SB3_ALGOS = ("ppo", "dqn", "qr-dqn", "recurrent-ppo")
 OFF_POLICY = ("dqn", "qr-dqn")  # a replay buffer beside each checkpoint; a Q-value head
 ACTION_SPACE = gym.spaces.Discrete(2)  # ShadowHandoverEnv: 0 hold, 1 release
@@ -321,7 +320,8 @@ def _nstep_buffer_saved(data: dict) -> bool:
 def load_model(algo: str, path: Path | str):
     """An SB3 model from its file, without an env: ``checked_model_data``, and an observation space
     that ``AgentPolicy`` can feed -- the ``features`` observation (FEATURES_DIM,) or a stack of
-    frames of it (k x FEATURES_DIM,), or a window mode's (``forces`` (w, 18), ``raw`` (w, 3, 20)),
+    frames of it (k x FEATURES_DIM,), or a window mode's (``forces`` (w, 18), ``raw`` (w, 3, 20),
+    ``raw_changes`` (6, 3, 20)),
     as the harness's env gives it (the agent's decision file names which)."""
     from train.critic import PRIVILEGED_KEYS, AsymmetricActorCriticPolicy
 
@@ -330,11 +330,12 @@ def load_model(algo: str, path: Path | str):
     # an asymmetric critic's frames carry the privileged columns too (train.critic), which the actor never reads
     asymmetric = isinstance(data.get("policy_class"), type) and issubclass(data["policy_class"], AsymmetricActorCriticPolicy)
     frame = FEATURES_DIM + (len(PRIVILEGED_KEYS) if asymmetric else 0)
-    window_mode = (shape is not None and len(shape) > 1 and 2 <= shape[0] <= MAX_WINDOW
-                   and any(tuple(shape) == observation_shape(mode, shape[0]) for mode in ("forces", "raw")))
+    window_mode = shape is not None and len(shape) > 1 and (
+        (2 <= shape[0] <= MAX_WINDOW and any(tuple(shape) == observation_shape(mode, shape[0]) for mode in ("forces", "raw")))
+        or tuple(shape) == observation_shape("raw_changes", MIN_CHANGES_WINDOW))
     if not window_mode and (shape is None or len(shape) != 1 or shape[0] % frame):
         raise ValueError(f"{path}: observation shape {shape}, not the env's features observation "
-                         f"({frame},), a stack of k of it (k x {frame},) or a window mode's (w x 18, w x 3 x 20)")
+                         f"({frame},), a stack of k of it (k x {frame},) or a window mode's (w x 18, w x 3 x 20, 6 x 3 x 20)")
     try:
         with warnings.catch_warnings():
             if _nstep_buffer_saved(data):

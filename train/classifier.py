@@ -1,8 +1,9 @@
 """The supervised reference: a small MLP told, at every sample, whether releasing now is right.
 
 It answers whether the RL agents' failures are exploration or missing information: trained on the
-same observations (``features``, the last ``FRAMES`` stacked as the agents see them) from the same
-training distribution, with the answer given, it shows how well the observation tells a pull.
+same observations (``features``, the last ``FRAMES`` stacked as the agents see them, or any other
+mode of the env, e.g. ``raw_changes``, flattened, unstacked) from the same training distribution,
+with the answer given, it shows how well the observation tells a pull.
 
 * **Data**: ``episodes`` rollouts of the env's training distribution (its own sampler, seeds
   ``DATA_SEED + i``, never a suite) in which the hand never releases, so that every episode runs
@@ -11,8 +12,9 @@ training distribution, with the answer given, it shows how well the observation 
   was ``info["pull_in_progress"]`` (a pull has begun; any release from then on handed over); on v1
   it is ``info["receiver_can_carry"]``: a pull's grip is closed and already holds the object's
   weight (``Person.can_carry``), so a release now hands over instead of dropping.
-* **Model**: inputs standardised by the training data's mean and std; 2 hidden layers of 64 (ReLU);
-  binary cross-entropy weighted by the class ratio; Adam.
+* **Model**: inputs standardised by the training data's mean and std; 2 hidden layers of ``hidden``
+  (default 64; ReLU); binary cross-entropy weighted by the class ratio; Adam over ``epochs`` passes
+  of ``batch_size`` samples (defaults 20 of 512).
 * **Rule**: the release fires when the predicted probability has exceeded ``threshold`` at
   ``confirm`` consecutive samples (``confirm`` = 1: at the first crossing; more trades latency,
   10 ms a sample, for fewer releases on a transient).  The pair is chosen among ``THRESHOLDS`` x
@@ -27,7 +29,8 @@ training distribution, with the answer given, it shows how well the observation 
   a rule's release is a branch from the recording's nearest snapshot, not a play from reset.  This is what ``evaluate_on_validation`` of every rule would
   give (tested), at a fraction of the cost.
 * **Files**: ``classifier.pt`` (a torch state dict, loaded with ``weights_only=True``) and
-  ``classifier.json`` (sizes, standardisation, threshold, the validation figures) beside it.
+  ``classifier.json`` (sizes, the observation it reads, standardisation, threshold, the validation
+  figures) beside it.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
-from handover_gym.observations import FEATURES_DIM
+from handover_gym.observations import DEFAULT_OBSERVATION, FEATURES_DIM, MAX_WINDOW, OBSERVATION_MODES, observation_shape
 from handover_gym.objective import choice_key, rule_figures
 from handover_gym import replay
 from handover_gym.replay import recording_file
@@ -90,12 +93,26 @@ def stacked_frames(observations: np.ndarray, frames: int) -> np.ndarray:
     return stacked.reshape(steps, frames * width)
 
 
-def recorded_data(episodes: list[RecordedEpisode], frames: int = FRAMES) -> tuple[np.ndarray, np.ndarray]:
-    """(inputs, labels) of recorded episodes: every step's stacked ``features``
-    observation, labelled by its exact label -- does a release on it hand over
-    (``replay.label``: played branches, latency aside) -- where ``collect`` labels by
+def flat_rows(observations: np.ndarray) -> np.ndarray:
+    """An episode's observations (T, *shape) as float32 rows (T, prod(shape)): a window mode's
+    observation flattened, as the network reads it."""
+    observations = np.asarray(observations, dtype=np.float32)
+    return observations.reshape(len(observations), -1)
+
+
+def episode_observations(episode: RecordedEpisode, observation: dict, cache: bool = True) -> np.ndarray:
+    """The recorded episode's observations as the env gives them with ``observation``'s mode and window."""
+    return episode.observations(observation["observation"], observation["window"], cache)
+
+
+def recorded_data(episodes: list[RecordedEpisode], frames: int = FRAMES,
+                  observation: dict = DEFAULT_OBSERVATION) -> tuple[np.ndarray, np.ndarray]:
+    """(inputs, labels) of recorded episodes: every step's observation (``observation``'s mode and
+    window, flattened; ``frames`` of it stacked), labelled by its exact label -- does a release on
+    it hand over (``replay.label``: played branches, latency aside) -- where ``collect`` labels by
     ``release_is_right`` of the next step."""
-    inputs = [stacked_frames(e.observations()[:e.steps], frames) for e in episodes]
+    inputs = [stacked_frames(flat_rows(episode_observations(e, observation, cache=False)[:e.steps]), frames)
+              for e in episodes]
     labels = [e.labels.handover.astype(np.float32) for e in episodes]
     return np.concatenate(inputs), np.concatenate(labels)
 
@@ -125,7 +142,8 @@ def build_network(inputs: int, hidden: int = HIDDEN):
                                torch.nn.ReLU(), torch.nn.Linear(hidden, 1))
 
 
-def fit(inputs: np.ndarray, labels: np.ndarray, seed: int = 0):
+def fit(inputs: np.ndarray, labels: np.ndarray, seed: int = 0, hidden: int = HIDDEN, epochs: int = EPOCHS,
+        batch_size: int = BATCH):
     """The trained network and the standardisation (mean, std) of its inputs."""
     import torch
 
@@ -133,13 +151,13 @@ def fit(inputs: np.ndarray, labels: np.ndarray, seed: int = 0):
     mean, std = inputs.mean(0), inputs.std(0) + 1e-6
     x = torch.as_tensor((inputs - mean) / std)
     y = torch.as_tensor(labels)
-    net = build_network(inputs.shape[1])
+    net = build_network(inputs.shape[1], hidden)
     positive = float(labels.mean())
     loss_fn = torch.nn.BCEWithLogitsLoss(pos_weight=torch.tensor((1 - positive) / max(positive, 1e-6)))
     optimiser = torch.optim.Adam(net.parameters(), lr=LEARNING_RATE)
     generator = torch.Generator().manual_seed(seed)
-    for _ in range(EPOCHS):
-        for batch in torch.randperm(len(x), generator=generator).split(BATCH):
+    for _ in range(epochs):
+        for batch in torch.randperm(len(x), generator=generator).split(batch_size):
             optimiser.zero_grad()
             loss_fn(net(x[batch])[:, 0], y[batch]).backward()
             optimiser.step()
@@ -148,7 +166,8 @@ def fit(inputs: np.ndarray, labels: np.ndarray, seed: int = 0):
 
 class ClassifierPolicy:
     """Release when the classifier's probability of "release is right" has exceeded ``threshold``
-    at ``confirm`` consecutive samples.
+    at ``confirm`` consecutive samples, reading the env's ``observation_kwargs`` (mode and window;
+    the harness gives it that observation).
 
     The network (its weights as they are when the policy is made) is evaluated by
     ``train.batch_invariant``: ``probability`` and ``act`` one observation at a time,
@@ -158,9 +177,10 @@ class ClassifierPolicy:
     name = "classifier"
     batchable = True
 
-    def __init__(self, net, mean: np.ndarray, std: np.ndarray, frames: int, threshold: float, confirm: int = 1):
+    def __init__(self, net, mean: np.ndarray, std: np.ndarray, frames: int, threshold: float, confirm: int = 1,
+                 observation: dict = DEFAULT_OBSERVATION):
         self.net, self.mean, self.std, self.frames, self.threshold = net, mean, std, frames, threshold
-        self.confirm = confirm
+        self.confirm, self.observation_kwargs = confirm, dict(observation)
         self.network = network_of(net, standardize=(mean, std))
         self.reset()
 
@@ -170,7 +190,7 @@ class ClassifierPolicy:
 
     def probability(self, observation: np.ndarray) -> float:
         """The probability that releasing on this observation is right (the frame stack advanced)."""
-        return float(self._probabilities(self.stack.push(np.asarray(observation, dtype=np.float32))[None])[0])
+        return float(self._probabilities(self.stack.push(np.asarray(observation, dtype=np.float32).ravel())[None])[0])
 
     def act(self, observation: np.ndarray) -> int:
         self.samples_above = self.samples_above + 1 if self.probability(observation) > self.threshold else 0
@@ -179,7 +199,7 @@ class ClassifierPolicy:
     def probabilities(self, observations: np.ndarray) -> np.ndarray:
         """``probability`` of every observation of an episode's sequence (rows, from its first
         observation on, as after ``reset``), in one batched pass, with the same bits."""
-        return self._probabilities(stacked_frames(np.asarray(observations, dtype=np.float32), self.frames))
+        return self._probabilities(stacked_frames(flat_rows(observations), self.frames))
 
     def actions_over(self, observations: np.ndarray) -> np.ndarray:
         """``act``'s action (0 hold, 1 release) at every observation of an episode's sequence (as
@@ -198,8 +218,9 @@ class ClassifierPolicy:
 
         path.parent.mkdir(parents=True, exist_ok=True)
         torch.save(self.net.state_dict(), path)
-        meta = {"inputs": int(self.mean.shape[0]), "hidden": HIDDEN, "frames": self.frames,
-                "threshold": self.threshold, "confirm": self.confirm, "mean": self.mean.tolist(),
+        meta = {"inputs": int(self.mean.shape[0]), "hidden": int(self.net[0].out_features), "frames": self.frames,
+                "observation": self.observation_kwargs, "threshold": self.threshold, "confirm": self.confirm,
+                "mean": self.mean.tolist(),
                 "std": self.std.tolist(), **extra}
         path.with_suffix(".json").write_text(json.dumps(meta, indent=1) + "\n")
 
@@ -219,7 +240,7 @@ class ClassifierPolicy:
                              f"({' '.join(str(err).split())[:200]})") from None
         net.eval()
         return cls(net, np.asarray(meta["mean"], np.float32), np.asarray(meta["std"], np.float32),
-                   meta["frames"], float(meta["threshold"]), int(meta["confirm"]))
+                   meta["frames"], float(meta["threshold"]), int(meta["confirm"]), meta["observation"])
 
 
 def _is_int(value) -> bool:
@@ -228,8 +249,10 @@ def _is_int(value) -> bool:
 
 def read_meta(path: Path) -> dict:
     """``path``'s ``.json`` (``ClassifierPolicy.save``), checked: ``frames`` and ``hidden`` integers
-    >= 1, ``inputs`` = frames x FEATURES_DIM (the env's features, stacked), ``mean`` and ``std``
-    lists of ``inputs`` numbers, ``threshold`` in [0, 1), ``confirm`` an integer >= 1 (default 1)."""
+    >= 1, ``observation`` the env's mode and window (default ``features`` over 5 samples),
+    ``inputs`` = frames x FEATURES_DIM (the env's features, stacked) or, for a window mode, one
+    frame of its flattened observation, ``mean`` and ``std`` lists of ``inputs`` numbers,
+    ``threshold`` in [0, 1), ``confirm`` an integer >= 1 (default 1)."""
     meta_path = path.with_suffix(".json")
     if not path.is_file() or not meta_path.is_file():
         raise ValueError(f"classifier: no {path} with its .json beside it")
@@ -239,16 +262,29 @@ def read_meta(path: Path) -> dict:
         raise ValueError(f"{meta_path}: not readable JSON ({err})") from None
     if not isinstance(meta, dict):
         raise ValueError(f"{meta_path}: must hold a JSON object, got {type(meta).__name__}")
-    meta = {"confirm": 1, **meta}
+    meta = {"confirm": 1, "observation": DEFAULT_OBSERVATION, **meta}
     missing = [k for k in ("inputs", "hidden", "frames", "threshold", "mean", "std") if k not in meta]
     if missing:
         raise ValueError(f"{meta_path}: missing key(s) {missing}")
     for key in ("frames", "hidden", "confirm"):
         if not (_is_int(meta[key]) and meta[key] >= 1):
             raise ValueError(f"{meta_path}: {key} must be an integer >= 1, got {meta[key]!r}")
-    if meta["inputs"] != meta["frames"] * FEATURES_DIM:
-        raise ValueError(f"{meta_path}: inputs must be frames x {FEATURES_DIM} = {meta['frames'] * FEATURES_DIM} "
-                         f"(the env's features, stacked), got {meta['inputs']!r}")
+    seen = meta["observation"]
+    if (not isinstance(seen, dict) or set(seen) != set(DEFAULT_OBSERVATION) or seen["observation"] not in OBSERVATION_MODES
+            or isinstance(seen["window"], bool) or not isinstance(seen["window"], int) or not 2 <= seen["window"] <= MAX_WINDOW):
+        raise ValueError(f"{meta_path}: observation must be {{'observation': one of {OBSERVATION_MODES}, 'window': an "
+                         f"integer in [2, {MAX_WINDOW}]}}, got {seen!r}")
+    try:
+        frame = int(np.prod(observation_shape(seen["observation"], seen["window"])))
+    except ValueError as err:
+        raise ValueError(f"{meta_path}: observation {seen!r}: {err}") from None
+    if seen["observation"] != "features" and meta["frames"] != 1:
+        raise ValueError(f"{meta_path}: frames must be 1 with observation {seen['observation']!r} (its window is its "
+                         f"history), got {meta['frames']!r}")
+    if meta["inputs"] != meta["frames"] * frame:
+        raise ValueError(f"{meta_path}: inputs must be frames x {frame} = {meta['frames'] * frame} "
+                         f"(the observation {seen['observation']!r} over {seen['window']} samples, flattened, stacked), "
+                         f"got {meta['inputs']!r}")
     for key in ("mean", "std"):
         values = meta[key]
         if not (isinstance(values, list) and len(values) == meta["inputs"]
@@ -285,11 +321,12 @@ class ReleaseAtStep:
         return int(self.step is not None and self.calls > self.step)
 
 
-def score_trace(episode: RecordedEpisode, reset, score) -> np.ndarray:
+def score_trace(episode: RecordedEpisode, reset, score, observation: dict = DEFAULT_OBSERVATION) -> np.ndarray:
     """A policy's ``score`` of every sample of the episode's never-release rollout (``reset``
-    first), on its recorded ``features`` observations (those the env gives, bit for bit)."""
+    first), on its recorded observations of ``observation``'s mode and window (those the env
+    gives, bit for bit)."""
     reset()
-    observations = episode.observations()
+    observations = episode_observations(episode, observation)
     return np.asarray([score(observations[k]) for k in range(episode.steps)])
 
 
@@ -317,7 +354,7 @@ def select_rule(policy: ClassifierPolicy, episodes: int, thresholds=THRESHOLDS, 
     """``{(threshold, confirm): {"success_rate", "false_release_rate", "statuses"}}`` on the first
     ``episodes`` validation scenarios, by replay of their recordings (module docstring)."""
     env, recorded = recorded_validation(episodes)
-    probabilities = [score_trace(episode, policy.reset, policy.probability) for episode in recorded]
+    probabilities = [score_trace(episode, policy.reset, policy.probability, policy.observation_kwargs) for episode in recorded]
     return replay_rules(env, recorded, probabilities, [(t, c) for t in thresholds for c in confirms],
                         lambda trace, rule: first_release(trace, *rule))
 
@@ -339,7 +376,8 @@ def choose_rule(policy: ClassifierPolicy, validation_episodes: int) -> dict:
 def choose_rule_by_labels(policy: ClassifierPolicy, validation: list[RecordedEpisode]) -> dict:
     """``choose_rule`` on a recording of the validation suite (``train.episodes.load_validation``):
     each rule's release read from the episodes' exact labels instead of played branches."""
-    probabilities = [score_trace(episode, policy.reset, policy.probability) for episode in validation]
+    probabilities = [score_trace(episode, policy.reset, policy.probability, policy.observation_kwargs)
+                     for episode in validation]
     scores = {}
     for rule in [(t, c) for t in THRESHOLDS for c in CONFIRMS]:
         scores[rule] = rule_figures([labelled_outcome(e, first_release(trace, *rule))
@@ -351,23 +389,38 @@ def choose_rule_by_labels(policy: ClassifierPolicy, validation: list[RecordedEpi
 
 def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: int = 100, seed: int = 0,
                      dataset: list[Path | str] | None = None,
-                     validation_dataset: Path | str | list[Path | str] | None = None) -> dict:
+                     validation_dataset: Path | str | list[Path | str] | None = None,
+                     observation: dict = DEFAULT_OBSERVATION, hidden: int = HIDDEN, epochs: int = EPOCHS,
+                     batch_size: int = BATCH) -> dict:
     """Collect (or read the recorded training set ``dataset``, its first ``episodes``, exact
     labels), fit, choose the rule on validation (by branches, or from the labels of the
-    recorded ``validation_dataset``), save ``out/classifier.pt`` (+ ``.json``)."""
+    recorded ``validation_dataset``), save ``out/classifier.pt`` (+ ``.json``).  ``observation``
+    other than the default (``features``, ``FRAMES`` stacked) is read from the recordings, one
+    frame, flattened."""
     import torch
 
     torch.set_num_threads(1)
     started = time.perf_counter()
+    observation = dict(observation)
+    frames = FRAMES if observation["observation"] == "features" else 1
+    observation_shape(observation["observation"], observation["window"])  # a bad mode or window named first
+    for key, value in (("hidden", hidden), ("epochs", epochs), ("batch_size", batch_size)):
+        if not (_is_int(value) and value >= 1):
+            raise ValueError(f"{key} must be an integer >= 1, got {value!r}")
     if dataset is None:
+        if observation != DEFAULT_OBSERVATION:
+            raise ValueError(f"observation {observation!r} needs a recorded training set (--dataset); rollouts "
+                             f"collect the default {DEFAULT_OBSERVATION!r}")
         inputs, labels = collect(episodes)
     else:
         recorded = [e for file in dataset for e in recording_file.load(file).episodes]
         if episodes > len(recorded):
             raise ValueError(f"episodes: {episodes} asked, the recordings hold {len(recorded)}")
-        inputs, labels = recorded_data(recorded[:episodes])
-    net, mean, std = fit(inputs, labels, seed)
-    policy = ClassifierPolicy(net, mean, std, FRAMES, THRESHOLDS[0])
+        inputs, labels = recorded_data(recorded[:episodes], frames, observation)
+        del recorded  # the observations' cache: several GB for 5000 episodes of a window mode
+    net, mean, std = fit(inputs, labels, seed, hidden, epochs, batch_size)
+    del inputs
+    policy = ClassifierPolicy(net, mean, std, frames, THRESHOLDS[0], observation=observation)
     if validation_dataset is None:
         rule = choose_rule(policy, validation_episodes)
     else:
@@ -375,7 +428,8 @@ def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: 
     source = {"data": "recorded, exact labels", "dataset": [str(f) for f in dataset]} if dataset else \
         {"data": "rollouts, receiver_can_carry"}
     extra = {"samples": int(len(labels)), "positive_fraction": float(labels.mean()), "episodes": episodes,
-             "seed": seed, **source, **rule, "wall_s": time.perf_counter() - started}
+             "seed": seed, "epochs": epochs, "batch_size": batch_size, **source, **rule,
+             "wall_s": time.perf_counter() - started}
     policy.save(Path(out) / "classifier.pt", extra)
     return {"threshold": policy.threshold, "confirm": policy.confirm, **extra}
 
@@ -410,6 +464,13 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     parser.add_argument("--validation-dataset", type=Path, action="append", default=None,
                         help="a recording of a selection suite (validation; repeatable: and validation-gentle): "
                         "the rule chosen from their labels")
+    parser.add_argument("--observation", choices=OBSERVATION_MODES, default=DEFAULT_OBSERVATION["observation"],
+                        help="the env's observation the classifier reads (a mode other than features: from --dataset, "
+                        "one frame, flattened)")
+    parser.add_argument("--window", type=int, default=DEFAULT_OBSERVATION["window"], help="its window (samples)")
+    parser.add_argument("--hidden", type=int, default=HIDDEN, help="units of each of the 2 hidden layers")
+    parser.add_argument("--epochs", type=int, default=EPOCHS)
+    parser.add_argument("--batch-size", type=int, default=BATCH)
     return parser
 
 
@@ -419,7 +480,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         result = reselect(args.reselect, args.out, args.validation_episodes)
     else:
         result = train_classifier(args.out, args.episodes, args.validation_episodes, args.seed, args.dataset,
-                                  args.validation_dataset)
+                                  args.validation_dataset, {"observation": args.observation, "window": args.window},
+                                  args.hidden, args.epochs, args.batch_size)
     print(json.dumps(result, indent=2))
     return 0
 

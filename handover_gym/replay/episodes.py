@@ -48,7 +48,7 @@ import numpy as np
 from handover_gym.replay import snapshot
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.objective import TRUNCATED
-from handover_gym.observations import COUNT_SCALE, ObservationBuilder, observation_shape
+from handover_gym.observations import COUNT_SCALE, RAW_MODES, ObservationBuilder, change_lags, observation_shape
 from handover_gym.scenarios import Scenario
 
 PHYSICS_KWARGS = ("object", "version", "controller", "force_source", "noise_scale", "sampler", "reward",
@@ -135,21 +135,32 @@ class RecordedEpisode:
         except ValueError as err:  # state_codec.StateFormatError: a damaged snapshot in a file
             raise ValueError(f"episode {self.index}: snapshot at step {max(steps)}: {err}") from None
 
-    def observations(self, mode: str = "features", window: int = 5) -> np.ndarray:
+    def observations(self, mode: str = "features", window: int = 5, cache: bool = True) -> np.ndarray:
         """(steps + 1, *observation_shape) float32: what the env in ``mode`` with ``window``
-        returns at reset and after each step (built by its ``ObservationBuilder``; cached)."""
+        returns at reset and after each step (built by its ``ObservationBuilder``; cached unless
+        ``cache`` is False: a pass over thousands of episodes of a window mode, read once)."""
         key = (mode, window)
-        if key not in self._observation_cache:
-            self._observation_cache[key] = self._build_observations(mode, window)
-        return self._observation_cache[key]
+        if key in self._observation_cache:
+            return self._observation_cache[key]
+        observations = self._build_observations(mode, window)
+        if cache:
+            self._observation_cache[key] = observations
+        return observations
 
     def _build_observations(self, mode: str, window: int) -> np.ndarray:
         shape = observation_shape(mode, window)
-        if mode == "raw" and self.raw is None:
-            raise ValueError("observation 'raw' needs a recording made with the biotac force source")
+        if mode in RAW_MODES and self.raw is None:
+            raise ValueError(f"observation {mode!r} needs a recording made with the biotac force source")
         out = np.empty((self.steps + 1, *shape), np.float32)
-        if mode == "raw":  # the raw observation is the window of the recorded per-sample values
+        if mode in RAW_MODES:  # the window of the recorded per-sample values (the first repeated before it)
             padded = np.concatenate([np.repeat(self.raw[:1], window - 1, axis=0), self.raw])
+            if mode == "raw_changes":  # raw_changes of each step's window, all steps at once
+                lags = change_lags(window)
+                newest = padded[window - 1:]
+                out[:, 0] = newest
+                for i, lag in enumerate(lags):
+                    out[:, 1 + i] = newest - padded[window - 1 - lag:len(padded) - lag]
+                return out
             for k in range(self.steps + 1):
                 out[k] = padded[k:k + window]
             return out

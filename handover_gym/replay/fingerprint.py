@@ -13,7 +13,9 @@ fingerprint is a SHA-256 over
   string, tuple, list, dict, array or dataclass) of the modules that make an episode
   (``WORLD_MODULES``: the hand, objects, tripod, world, grasp, controller, scenarios, person and
   receiver, session, BioTac model and estimator, observations, outcome, versions, env), and the
-  defaults of their dataclasses' fields;
+  defaults of their dataclasses' fields, but for ``INTERFACE_CONSTANTS``: the names that shape only
+  what a policy is shown of an episode (the observation modes, their windows), which a recording
+  rebuilds for any mode and window from its per-sample rows;
 - **the compiled model**: ``shipped_grasps.grasp_key`` of the world of the sampler's first object
   (every numeric array of the ``MjModel``, floats as float32, the options, the grasp's and servo's
   settings), as the shipped grasps are keyed;
@@ -23,7 +25,9 @@ fingerprint is a SHA-256 over
 Floats enter as float32 (as ``grasp_key`` does), so that a constant computed at import (a
 ``deg2rad``) hashes alike on any machine of the kind while an edited value changes the hash.
 The code version (``handover_gym.__version__``) is kept beside the hash: a recording names both,
-and ``check_matches`` refuses a mismatch of either in one line that names both sides.
+and ``check_matches`` refuses a mismatch of either in one line that names both sides, unless
+``READS_RECORDINGS_OF`` holds the pair (the recording's world, this code's world) with the reason
+the episodes still hold, and the check that showed it.
 """
 
 from __future__ import annotations
@@ -43,6 +47,20 @@ from handover_gym.versions import world_version
 WORLD_MODULES = ("hand", "objects", "tripod", "world", "grasp", "control", "scenarios", "person", "session",
                  "biotac", "sensing", "observations", "outcome", "versions", "env")
 DATA_FILES = ("biotac_electrodes.csv", "settled_grasps.npz")
+# the observation interface: which modes and windows a policy may be shown, never what an episode records
+# (a recording stores per-sample rows, recorded with a fixed mode and window: replay.episodes.recording_env)
+INTERFACE_CONSTANTS = frozenset({"OBSERVATION_MODES", "RAW_MODES", "DEFAULT_OBSERVATION", "DEFAULT_WINDOW",
+                                 "MAX_WINDOW", "CHANGE_FRACTIONS", "MIN_CHANGES_WINDOW"})
+# {(a recording's world sha256, this code's world sha256): why its episodes and labels hold here}.  An entry
+# names both worlds whole, so that any further change of either side refuses the recording again.
+READS_RECORDINGS_OF = {
+    ("b5dc7cdc22aa0fb6554830bebdfeb87f9eeafd693b705528d6d52f9ea699c912",
+     "59ba4d032bc805d139a2073121d32b81a5127bdd6d8c8e1c51e04222f717341a"): (
+        "v3 before the observation mode raw_changes and INTERFACE_CONSTANTS: the two worlds differ only in "
+        "the observation interface's names; checked: validation's first 40 episodes recorded anew by this "
+        "code (handover record --suite validation --first 40) equal the stored ones in every array (forces, "
+        "raw, time, ground truth, labels)"),
+}
 
 
 def _canonical(value):
@@ -73,7 +91,7 @@ def _canonical(value):
 def _module_constants(name: str) -> dict:
     module = importlib.import_module(f"handover_gym.{name}")
     constants = {key: _canonical(value) for key, value in vars(module).items()
-                 if key.isupper() and not key.startswith("_")}
+                 if key.isupper() and not key.startswith("_") and key not in INTERFACE_CONSTANTS}
     defaults = {}
     for key, value in vars(module).items():
         if isinstance(value, type) and dataclasses.is_dataclass(value) and value.__module__ == module.__name__:
@@ -145,7 +163,9 @@ def of_env(env) -> Fingerprint:
 
 
 def check_matches(stored: Fingerprint, current: Fingerprint, what: str) -> None:
-    """Raise ValueError (one line naming both) unless ``stored`` is ``current``."""
-    if stored.sha256 != current.sha256 or stored.code_version != current.code_version:
+    """Raise ValueError (one line naming both) unless ``stored`` is ``current``, or this code's world
+    reads ``stored``'s recordings (``READS_RECORDINGS_OF``) at the same code version."""
+    same_world = stored.sha256 == current.sha256 or (stored.sha256, current.sha256) in READS_RECORDINGS_OF
+    if not same_world or stored.code_version != current.code_version:
         raise ValueError(f"{what} was made by {stored.describe()}, not by this code's {current.describe()}: "
                          "its episodes and labels do not hold here; record it anew (handover record)")
