@@ -166,8 +166,12 @@ class ReplayVectorEnv:
         self.single_action_space = spaces.Discrete(2)
         episodes = data.episodes
         self.steps = np.array([e.steps for e in episodes])
-        self._obs = np.concatenate([e.observations(observation, window) for e in episodes])
         self._obs_start = np.concatenate([[0], np.cumsum(self.steps + 1)[:-1]])
+        # every episode's observations in one array, each built, copied in and dropped (not kept in the
+        # episode's cache): one copy of them in memory, not two (a window mode's run several GB each)
+        self._obs = np.empty((int(np.sum(self.steps + 1)), *self.single_observation_space.shape), np.float32)
+        for start, e in zip(self._obs_start, episodes):
+            self._obs[start:start + e.steps + 1] = e.observations(observation, window, cache=False)
         self._release_reward = np.concatenate([e.labels.reward for e in episodes])
         self._release_truncated = np.concatenate([e.labels.status == TRUNCATED for e in episodes])
         self._label_start = np.concatenate([[0], np.cumsum(self.steps)[:-1]])
