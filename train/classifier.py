@@ -401,6 +401,8 @@ def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: 
 
     torch.set_num_threads(1)
     started = time.perf_counter()
+    if not isinstance(observation, dict) or set(observation) != set(DEFAULT_OBSERVATION):
+        raise ValueError(f"observation must be a dict with the keys {sorted(DEFAULT_OBSERVATION)}, got {observation!r}")
     observation = dict(observation)
     frames = FRAMES if observation["observation"] == "features" else 1
     observation_shape(observation["observation"], observation["window"])  # a bad mode or window named first
@@ -417,7 +419,7 @@ def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: 
         if episodes > len(recorded):
             raise ValueError(f"episodes: {episodes} asked, the recordings hold {len(recorded)}")
         inputs, labels = recorded_data(recorded[:episodes], frames, observation)
-        del recorded  # the observations' cache: several GB for 5000 episodes of a window mode
+        del recorded  # the episodes' arrays, no longer needed once the inputs are built
     net, mean, std = fit(inputs, labels, seed, hidden, epochs, batch_size)
     del inputs
     policy = ClassifierPolicy(net, mean, std, frames, THRESHOLDS[0], observation=observation)
