@@ -1,6 +1,7 @@
 """Each shipped agent played in full on ``validation``, against its replay figures from the recording's labels.
 
     .venv/bin/python tools/full_play_check.py --recording recordings/validation-v3.h5 --out results/full-play-check
+    .venv/bin/python tools/full_play_check.py ... --agents classifier   # only the agents named
 
 A shipped agent's rule was chosen from labels (``train.replay_selection``, ``train.classifier``):
 its outcome on each recorded ``validation`` episode is the exact label at its release step
