@@ -67,6 +67,19 @@ def observation_shape(mode: str, window: int) -> tuple[int, ...]:
     raise ValueError(f"observation must be one of {OBSERVATION_MODES}, got {mode!r}")
 
 
+def check_observation_spec(seen) -> dict:
+    """``seen`` as a policy's file names what it sees, checked: ``{"observation": one of
+    OBSERVATION_MODES, "window": an integer}``, the window one the mode takes (``observation_shape``);
+    anything else a ValueError saying what it must be."""
+    if (not isinstance(seen, dict) or set(seen) != set(DEFAULT_OBSERVATION) or seen["observation"] not in OBSERVATION_MODES
+            or isinstance(seen["window"], bool) or not isinstance(seen["window"], int)
+            or not 2 <= seen["window"] <= MAX_WINDOW):
+        raise ValueError(f"observation must be {{'observation': one of {OBSERVATION_MODES}, 'window': an integer in "
+                         f"[2, {MAX_WINDOW}]}}, got {seen!r}")
+    observation_shape(seen["observation"], seen["window"])  # a window the mode does not take (raw_changes: >= 17)
+    return seen
+
+
 CHANGE_FRACTIONS = (1 / 16, 1 / 8, 1 / 4, 1 / 2, 1)  # of the window's span, the ``raw_changes`` lags
 MIN_CHANGES_WINDOW = 17  # the shortest window whose lags are distinct: 1, 2, 4, 8, 16 samples
 

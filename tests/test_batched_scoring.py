@@ -210,6 +210,10 @@ def test_an_agent_is_played_on_the_observation_its_decision_file_names(recorded,
                                                                                         "window": 10}}))
     with pytest.raises(ValueError, match="ppo.decision.json: not a decision file .observation must be"):
         make_agent(name)
+    (tmp_path / "ppo.decision.json").write_text(json.dumps({**decision, "observation": {"observation": "raw_changes",
+                                                                                        "window": 10}}))
+    with pytest.raises(ValueError, match=r"ppo.decision.json: not a decision file .window must be an integer in \[17"):
+        make_agent(name)  # a window its mode does not take, refused when the file is read
 
 
 class ActsTwo:

@@ -32,7 +32,7 @@ import numpy as np
 import torch
 
 from handover_gym.observations import (DEFAULT_OBSERVATION, FEATURES_DIM, MAX_WINDOW, MIN_CHANGES_WINDOW,
-                                       OBSERVATION_MODES, observation_shape)
+                                       check_observation_spec, observation_shape)
 from handover_gym.run_files import file_sha256
 from train.batch_invariant import Network, group_means, lstm_of, network_of
 from train.classifier import stacked_frames
@@ -247,12 +247,10 @@ def read_decision(agent: Path | str, algo: str) -> dict | None:
         raise ValueError(f"{path}: not a decision file (threshold must be a finite number, got {threshold!r})")
     if decision.get("algo") != algo:
         raise ValueError(f"{path}: a decision of a {decision.get('algo')!r} agent, the zip beside it is {algo!r}")
-    seen = decision.get("observation", DEFAULT_OBSERVATION)
-    if (not isinstance(seen, dict) or set(seen) != set(DEFAULT_OBSERVATION)
-            or seen["observation"] not in OBSERVATION_MODES or isinstance(seen["window"], bool)
-            or not isinstance(seen["window"], int) or not 2 <= seen["window"] <= MAX_WINDOW):
-        raise ValueError(f"{path}: not a decision file (observation must be {{'observation': one of "
-                         f"{OBSERVATION_MODES}, 'window': an integer in [2, {MAX_WINDOW}]}}, got {seen!r})")
+    try:
+        check_observation_spec(decision.get("observation", DEFAULT_OBSERVATION))
+    except ValueError as err:
+        raise ValueError(f"{path}: not a decision file ({err})") from None
     recorded = decision.get("model_sha256")
     if recorded is not None and recorded != file_sha256(agent):
         raise ValueError(f"{path}: chosen for another model than {Path(agent).name} (its sha256 differs); "

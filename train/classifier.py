@@ -44,7 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from handover_gym.env import ShadowHandoverEnv
-from handover_gym.observations import DEFAULT_OBSERVATION, FEATURES_DIM, MAX_WINDOW, OBSERVATION_MODES, observation_shape
+from handover_gym.observations import (DEFAULT_OBSERVATION, FEATURES_DIM, OBSERVATION_MODES, check_observation_spec,
+                                       observation_shape)
 from handover_gym.objective import choice_key, rule_figures
 from handover_gym import replay
 from handover_gym.replay import recording_file
@@ -270,14 +271,11 @@ def read_meta(path: Path) -> dict:
         if not (_is_int(meta[key]) and meta[key] >= 1):
             raise ValueError(f"{meta_path}: {key} must be an integer >= 1, got {meta[key]!r}")
     seen = meta["observation"]
-    if (not isinstance(seen, dict) or set(seen) != set(DEFAULT_OBSERVATION) or seen["observation"] not in OBSERVATION_MODES
-            or isinstance(seen["window"], bool) or not isinstance(seen["window"], int) or not 2 <= seen["window"] <= MAX_WINDOW):
-        raise ValueError(f"{meta_path}: observation must be {{'observation': one of {OBSERVATION_MODES}, 'window': an "
-                         f"integer in [2, {MAX_WINDOW}]}}, got {seen!r}")
     try:
+        check_observation_spec(seen)
         frame = int(np.prod(observation_shape(seen["observation"], seen["window"])))
     except ValueError as err:
-        raise ValueError(f"{meta_path}: observation {seen!r}: {err}") from None
+        raise ValueError(f"{meta_path}: {err}") from None
     if seen["observation"] != "features" and meta["frames"] != 1:
         raise ValueError(f"{meta_path}: frames must be 1 with observation {seen['observation']!r} (its window is its "
                          f"history), got {meta['frames']!r}")
@@ -401,11 +399,8 @@ def train_classifier(out: Path | str, episodes: int = 300, validation_episodes: 
 
     torch.set_num_threads(1)
     started = time.perf_counter()
-    if not isinstance(observation, dict) or set(observation) != set(DEFAULT_OBSERVATION):
-        raise ValueError(f"observation must be a dict with the keys {sorted(DEFAULT_OBSERVATION)}, got {observation!r}")
-    observation = dict(observation)
+    observation = dict(check_observation_spec(observation))  # a bad mode or window named first
     frames = FRAMES if observation["observation"] == "features" else 1
-    observation_shape(observation["observation"], observation["window"])  # a bad mode or window named first
     for key, value in (("hidden", hidden), ("epochs", epochs), ("batch_size", batch_size)):
         if not (_is_int(value) and value >= 1):
             raise ValueError(f"{key} must be an integer >= 1, got {value!r}")
