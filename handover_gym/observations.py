@@ -93,12 +93,13 @@ def change_lags(window: int) -> tuple[int, ...]:
     return tuple(int(round((int(window) - 1) * fraction)) for fraction in CHANGE_FRACTIONS)
 
 
-def raw_changes(scaled_rows: np.ndarray, lags: tuple[int, ...]) -> np.ndarray:
-    """The ``raw_changes`` observation of the window's scaled (float32) raw rows, oldest first:
-    the newest row, then the newest minus the row ``lag`` samples before it, for each lag (float32
-    arithmetic, so that the replay rebuilds it bit for bit from the recorded rows)."""
-    newest = scaled_rows[-1]
-    return np.stack([newest] + [newest - scaled_rows[-1 - lag] for lag in lags])
+def raw_changes(newest: np.ndarray, lagged: np.ndarray) -> np.ndarray:
+    """The ``raw_changes`` observation (..., 1 + lags, 3, 20) of the newest scaled (float32) raw
+    sample (..., 3, 20) and the samples each lag before it (..., lags, 3, 20): the newest, then the
+    newest minus each lagged one (float32 arithmetic).  The env passes one step's rows, the replay
+    every step's at once (any leading axes), so that both build it alike, bit for bit."""
+    newest = newest[..., None, :, :]
+    return np.concatenate([newest, newest - lagged], axis=-3)
 
 
 @numba.njit(cache=True)
@@ -150,7 +151,8 @@ class ObservationBuilder:
         if not isinstance(window, (int, np.integer)) or not 2 <= window <= MAX_WINDOW:
             raise ValueError(f"window must be an integer in [2, {MAX_WINDOW}] samples, got {window!r}")
         self.mode, self.window = mode, int(window)
-        self.lags = change_lags(self.window) if mode == "raw_changes" else ()
+        # raw_changes reads the newest row, then the row each lag before it: only those rows are scaled
+        self.change_rows = [-1] + [-1 - lag for lag in change_lags(self.window)] if mode == "raw_changes" else []
         self.forces_window = np.zeros((self.window, 18))  # per sample: ᴮf (9), ᴱf (9)
         self.raw_window = np.zeros((self.window, 3, 20))
         self.reference_E = np.zeros((3, 3))  # ᴱf̄: the settled grasp's reading
@@ -174,7 +176,8 @@ class ObservationBuilder:
         if self.mode == "raw":
             return (self.raw_window / COUNT_SCALE).astype(np.float32)
         if self.mode == "raw_changes":
-            return raw_changes((self.raw_window / COUNT_SCALE).astype(np.float32), self.lags)
+            rows = (self.raw_window[self.change_rows] / COUNT_SCALE).astype(np.float32)
+            return raw_changes(rows[0], rows[1:])
         features = np.empty(FEATURES_DIM, dtype=np.float32)
         _features_kernel(self.forces_window, self.reference_E.ravel(), FORCE_SCALE_N, features)
         return features

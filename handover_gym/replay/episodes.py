@@ -48,7 +48,8 @@ import numpy as np
 from handover_gym.replay import snapshot
 from handover_gym.env import ShadowHandoverEnv
 from handover_gym.objective import TRUNCATED
-from handover_gym.observations import COUNT_SCALE, RAW_MODES, ObservationBuilder, change_lags, observation_shape
+from handover_gym.observations import (COUNT_SCALE, RAW_MODES, ObservationBuilder, change_lags, observation_shape,
+                                       raw_changes)
 from handover_gym.scenarios import Scenario
 
 PHYSICS_KWARGS = ("object", "version", "controller", "force_source", "noise_scale", "sampler", "reward",
@@ -154,13 +155,9 @@ class RecordedEpisode:
         out = np.empty((self.steps + 1, *shape), np.float32)
         if mode in RAW_MODES:  # the window of the recorded per-sample values (the first repeated before it)
             padded = np.concatenate([np.repeat(self.raw[:1], window - 1, axis=0), self.raw])
-            if mode == "raw_changes":  # raw_changes of each step's window, all steps at once
-                lags = change_lags(window)
-                newest = padded[window - 1:]
-                out[:, 0] = newest
-                for i, lag in enumerate(lags):
-                    out[:, 1 + i] = newest - padded[window - 1 - lag:len(padded) - lag]
-                return out
+            if mode == "raw_changes":  # each step's newest row and the rows each lag before it, all steps at once
+                lagged = np.stack([padded[window - 1 - lag:len(padded) - lag] for lag in change_lags(window)], axis=1)
+                return raw_changes(padded[window - 1:], lagged)
             for k in range(self.steps + 1):
                 out[k] = padded[k:k + window]
             return out
